@@ -1,0 +1,123 @@
+#include "app/setup.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace mcafrac {
+
+namespace {
+
+double sample_height(const Config& cfg) {
+    const auto& g = cfg.geometry;
+    return g.sample == "punch" ? g.half_space_height + g.punch_height : g.height;
+}
+
+} // namespace
+
+double loading_velocity(const Config& cfg) {
+    return cfg.loading.velocity > 0 ? cfg.loading.velocity
+                                    : cfg.loading.strain_rate * sample_height(cfg);
+}
+
+Experiment build_experiment(const Config& cfg) {
+    const auto& g = cfg.geometry;
+    const double d = g.element_size;
+    Experiment ex;
+    LatticeSpec spec;
+    std::vector<Material> materials;
+    std::string support_body, driven_body;
+    if (g.sample == "punch") {
+        spec =
+            punch_sample(d, g.half_space_width, g.half_space_height, g.punch_width, g.punch_height);
+        materials = {cfg.materials.at("half_space"), cfg.materials.at("punch")};
+        support_body = "half_space";
+        driven_body = "punch";
+        ex.contact_width = g.punch_width;
+    } else {
+        spec = block_sample(d, g.width, g.height, "block");
+        materials = {cfg.materials.at("block")};
+        support_body = driven_body = "block";
+        ex.contact_width = g.width;
+    }
+    ex.sample_height = sample_height(cfg);
+    Lattice lattice;
+    try {
+        lattice = build_lattice(spec);
+    } catch (const std::invalid_argument& e) {
+        throw ConfigError("geometry.element_size", e.what());
+    }
+    ex.driven_group = driven_body + ".top";
+    ex.support_group = support_body + ".bottom";
+    // The support element nearest the sample's axis, pinned in x in tension.
+    const auto& bottom = lattice.groups.at(ex.support_group);
+    const int pin = *std::min_element(bottom.begin(), bottom.end(), [&](int a, int b) {
+        return std::abs(lattice.position[a].x) < std::abs(lattice.position[b].x);
+    });
+    lattice.groups[ex.support_group + ".pin"] = {pin};
+
+    Model model =
+        Model::make(d, cfg.model.plane, materials, cfg.model.damping_ratio, cfg.fracture.friction);
+    ex.critical_time_step = model.critical_time_step();
+    double dt = cfg.run.time_step_factor * ex.critical_time_step;
+    if (cfg.run.time_step > 0) {
+        if (cfg.run.time_step > ex.critical_time_step) {
+            char buf[160];
+            std::snprintf(buf, sizeof buf,
+                          "%.6g s is above the stable limit %.6g s for d = %g m (use at most "
+                          "that, or 0 for automatic)",
+                          cfg.run.time_step, ex.critical_time_step, d);
+            throw ConfigError("run.time_step", buf);
+        }
+        dt = cfg.run.time_step;
+    }
+
+    double c_p = std::numeric_limits<double>::infinity();
+    for (const auto& c : model.constants)
+        c_p = std::min(c_p, c.c_p);
+    const double ramp =
+        cfg.loading.ramp_time > 0 ? cfg.loading.ramp_time : 10.0 * ex.sample_height / c_p;
+    ex.motion = {loading_velocity(cfg), ramp};
+
+    ex.sim = std::make_unique<Simulation>(std::move(lattice), std::move(model), dt);
+    Simulation& sim = *ex.sim;
+    if (cfg.loading.mode == "tension") {
+        // Punch top row pulled up, free sideways, rigid-platen rotation; half-space bottom row
+        // held vertically, free sideways but for one pinned element (shared note §13).
+        ex.driven = Component::y;
+        sim.add_boundary({ex.driven_group, Component::y, ex.motion});
+        sim.add_boundary({ex.driven_group, Component::theta, {}});
+        sim.add_boundary({ex.support_group, Component::y, {}});
+        sim.add_boundary({ex.support_group + ".pin", Component::x, {}});
+    } else {
+        // Shear: top row moved sideways at fixed height; bottom row fixed in x and y (the
+        // paper leaves it free in x, which cannot carry shear: docs/model.md, A7).
+        ex.driven = Component::x;
+        sim.add_boundary({ex.driven_group, Component::x, ex.motion});
+        sim.add_boundary({ex.driven_group, Component::y, {}});
+        sim.add_boundary({ex.driven_group, Component::theta, {}});
+        sim.add_boundary({ex.support_group, Component::x, {}});
+        sim.add_boundary({ex.support_group, Component::y, {}});
+    }
+
+    // Time to reach max_displacement with the ramped motion.
+    const double umax = cfg.run.max_displacement;
+    const double v0 = ex.motion.velocity;
+    if (v0 * 0.5 * ramp >= umax) { // reached within the ramp: solve U(t) = umax by bisection
+        double lo = 0, hi = ramp;
+        for (int k = 0; k < 200; ++k) {
+            const double mid = 0.5 * (lo + hi);
+            (ex.motion.displacement(mid) < umax ? lo : hi) = mid;
+        }
+        ex.end_time = hi;
+    } else {
+        ex.end_time = ramp + (umax - 0.5 * v0 * ramp) / v0;
+    }
+    ex.total_steps = static_cast<long>(std::ceil(ex.end_time / dt - 1e-9));
+    if (cfg.run.max_steps > 0)
+        ex.total_steps = std::min(ex.total_steps, cfg.run.max_steps);
+    return ex;
+}
+
+} // namespace mcafrac

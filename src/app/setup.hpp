@@ -1,0 +1,35 @@
+// From a validated Config to a ready-to-run experiment: lattice, model, time step and the
+// boundary conditions of the loading mode (docs/model.md §7, §13).
+#pragma once
+
+#include "core/simulation.hpp"
+#include "io/config.hpp"
+
+#include <memory>
+#include <string>
+
+namespace mcafrac {
+
+/// The experiment: the simulation plus what the driver needs to load it and measure it.
+struct Experiment {
+    std::unique_ptr<Simulation> sim;
+    std::string driven_group;        ///< e.g. "punch.top": moved at the loading velocity
+    std::string support_group;       ///< e.g. "half_space.bottom": held
+    Component driven = Component::y; ///< loaded component (y for tension, x for shear)
+    Motion motion;                   ///< the driven row's prescribed motion
+    double contact_width = 0;        ///< 2a0 (m): nominal stress = force / contact_width
+    double sample_height = 0;        ///< H + h (m)
+    double critical_time_step = 0;   ///< Δt_crit (s)
+    double end_time = 0;             ///< time at which the driven row reaches max_displacement (s)
+    long total_steps = 0;            ///< steps to end_time (capped by run.max_steps)
+};
+
+/// Builds the experiment. Throws ConfigError (naming the key) for inputs that pass the schema
+/// but not the model: a time step above the stable limit, an element size that leaves a body
+/// empty, … Nothing is written.
+Experiment build_experiment(const Config& cfg);
+
+/// Loading velocity actually used (m/s): loading.velocity, or strain_rate × sample height.
+double loading_velocity(const Config& cfg);
+
+} // namespace mcafrac

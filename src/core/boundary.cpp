@@ -1,0 +1,82 @@
+#include "core/boundary.hpp"
+
+namespace mcafrac {
+
+double Motion::displacement(double t) const {
+    if (t <= 0)
+        return 0.0;
+    if (ramp_time <= 0 || t >= ramp_time)
+        return velocity * (t - 0.5 * ramp_time);
+    const double xi = t / ramp_time;
+    return velocity * ramp_time * (xi * xi * xi - 0.5 * xi * xi * xi * xi);
+}
+
+double Motion::speed(double t) const {
+    if (t <= 0)
+        return 0.0;
+    if (ramp_time <= 0 || t >= ramp_time)
+        return velocity;
+    const double xi = t / ramp_time;
+    return velocity * xi * xi * (3.0 - 2.0 * xi);
+}
+
+void Constraints::add(const BoundaryCondition& bc, const std::vector<int>& members,
+                      ElementStore& el) {
+    for (const int e : members) {
+        element_.push_back(e);
+        component_.push_back(bc.component);
+        motion_.push_back(bc.motion);
+        switch (bc.component) {
+        case Component::x:
+            reference_.push_back(el.x[e]);
+            el.prescribed[e] |= dof_x;
+            break;
+        case Component::y:
+            reference_.push_back(el.y[e]);
+            el.prescribed[e] |= dof_y;
+            break;
+        case Component::theta:
+            reference_.push_back(el.theta[e]);
+            el.prescribed[e] |= dof_theta;
+            break;
+        }
+    }
+}
+
+void Constraints::impose_positions(double t, ElementStore& el) const {
+    for (std::size_t c = 0; c < element_.size(); ++c) {
+        const int e = element_[c];
+        const double value = reference_[c] + motion_[c].displacement(t);
+        switch (component_[c]) {
+        case Component::x:
+            el.x[e] = value;
+            break;
+        case Component::y:
+            el.y[e] = value;
+            break;
+        case Component::theta:
+            el.theta[e] = value;
+            break;
+        }
+    }
+}
+
+void Constraints::impose_velocities(double t, ElementStore& el) const {
+    for (std::size_t c = 0; c < element_.size(); ++c) {
+        const int e = element_[c];
+        const double value = motion_[c].speed(t);
+        switch (component_[c]) {
+        case Component::x:
+            el.vx[e] = value;
+            break;
+        case Component::y:
+            el.vy[e] = value;
+            break;
+        case Component::theta:
+            el.omega[e] = value;
+            break;
+        }
+    }
+}
+
+} // namespace mcafrac

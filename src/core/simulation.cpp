@@ -1,0 +1,153 @@
+#include "core/simulation.hpp"
+
+#include "core/phases.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace mcafrac {
+
+Simulation::Simulation(Lattice lattice, Model model, double dt)
+    : lattice_(std::move(lattice)), model_(std::move(model)), dt_(dt) {
+    const std::size_t n = lattice_.elements();
+    el.resize(n);
+    for (std::size_t e = 0; e < n; ++e) {
+        el.x[e] = el.x_ref[e] = lattice_.position[e].x;
+        el.y[e] = el.y_ref[e] = lattice_.position[e].y;
+        el.body[e] = lattice_.body[e];
+        el.material[e] = lattice_.body_material[lattice_.body[e]];
+        el.mass[e] = model_.constants[el.material[e]].rho * model_.V;
+        el.inertia[e] = el.mass[e] * model_.d * model_.d / 8.0;
+    }
+    pr.resize(lattice_.pair.size());
+    for (std::size_t p = 0; p < pr.m; ++p) {
+        const int i = lattice_.pair[p][0], j = lattice_.pair[p][1];
+        pr.i[p] = i;
+        pr.j[p] = j;
+        const Vec2 dx = lattice_.box.delta(lattice_.position[i], lattice_.position[j]);
+        pr.r[p] = norm(dx);
+        pr.nx[p] = dx.x / pr.r[p];
+        pr.ny[p] = dx.y / pr.r[p];
+        pr.qi[p] = 0.5 * pr.r[p];
+        pr.interface[p] = lattice_.body[i] != lattice_.body[j];
+        pr.eta[p] =
+            model_.damping_ratio * model_.critical_viscosity(el.material[i], el.material[j]);
+    }
+}
+
+void Simulation::add_boundary(const BoundaryCondition& bc) {
+    auto it = lattice_.groups.find(bc.group);
+    if (it == lattice_.groups.end())
+        throw std::invalid_argument("unknown element group '" + bc.group + "'");
+    constraints_.add(bc, it->second, el);
+}
+
+void Simulation::clear_boundaries() {
+    constraints_ = Constraints{};
+    std::fill(el.prescribed.begin(), el.prescribed.end(), 0);
+}
+
+void Simulation::compute_forces() {
+    timers_.start(Phase::kinematics);
+    pair_kinematics(lattice_.box, el, pr);
+    timers_.start(Phase::mean_stress);
+    mean_stress_predictor(model_, el, pr);
+    timers_.start(Phase::pair_update);
+    pair_update(model_, dt_, el, pr);
+    timers_.start(Phase::tensors);
+    element_tensors(model_, el, pr);
+    timers_.start(Phase::criteria);
+    // Fracture criteria are evaluated here (docs/model.md §9); none in this model yet.
+    timers_.start(Phase::forces);
+    pair_forces(model_, el, pr);
+    timers_.stop();
+}
+
+void Simulation::initialize() {
+    constraints_.impose_positions(time_, el);
+    compute_forces();
+    constraints_.impose_velocities(time_, el);
+}
+
+void Simulation::step() {
+    timers_.start(Phase::kick_drift);
+    half_kick(el, dt_, mass_damping);
+    drift(el, dt_);
+    time_ = static_cast<double>(steps_ + 1) * dt_;
+    constraints_.impose_positions(time_, el);
+    compute_forces();
+    timers_.start(Phase::kick_bc);
+    half_kick(el, dt_, mass_damping);
+    constraints_.impose_velocities(time_, el);
+    timers_.stop();
+    ++steps_;
+}
+
+double Simulation::kinetic_energy() const {
+    double k = 0;
+    for (std::size_t e = 0; e < el.n; ++e)
+        k += 0.5 * (el.mass[e] * (el.vx[e] * el.vx[e] + el.vy[e] * el.vy[e]) +
+                    el.inertia[e] * el.omega[e] * el.omega[e]);
+    return k;
+}
+
+double Simulation::elastic_energy() const {
+    double w = 0;
+    for (std::size_t p = 0; p < pr.m; ++p) {
+        if (!pr.active(p))
+            continue;
+        const int i = pr.i[p], j = pr.j[p];
+        const LawConstants& li = model_.law[el.material[i]];
+        const LawConstants& lj = model_.law[el.material[j]];
+        const double C = li.c + lj.c;
+        const double many_body =
+            (li.c * li.lambda_eff * el.vol[i] + lj.c * lj.lambda_eff * el.vol[j]) / C;
+        const double s = pr.sigma[p] - many_body;
+        w += 0.5 * model_.S * C * (s * s + pr.tau[p] * pr.tau[p]);
+    }
+    for (std::size_t e = 0; e < el.n; ++e) {
+        const LawConstants& l = model_.law[el.material[e]];
+        const double f_free = std::max(0.0, 2.0 - el.occupancy[e]);
+        const double kappa = model_.V * l.lambda_eff * (1.0 + l.lambda_eff * f_free / l.two_g);
+        w += 0.5 * kappa * el.vol[e] * el.vol[e];
+    }
+    return w;
+}
+
+Reaction Simulation::reaction(const std::string& group) const {
+    auto it = lattice_.groups.find(group);
+    if (it == lattice_.groups.end())
+        throw std::invalid_argument("unknown element group '" + group + "'");
+    Reaction r;
+    for (const int e : it->second) {
+        r.fx -= el.fx[e];
+        r.fy -= el.fy[e];
+        r.torque -= el.torque[e];
+    }
+    return r;
+}
+
+double Simulation::residual_force() const {
+    double worst = 0;
+    for (std::size_t e = 0; e < el.n; ++e) {
+        if (!(el.prescribed[e] & dof_x))
+            worst = std::max(worst, std::abs(el.fx[e]));
+        if (!(el.prescribed[e] & dof_y))
+            worst = std::max(worst, std::abs(el.fy[e]));
+    }
+    return worst;
+}
+
+int Simulation::find_blow_up(double speed_limit) const {
+    const double lim2 = speed_limit * speed_limit;
+    for (std::size_t e = 0; e < el.n; ++e) {
+        const double v2 = el.vx[e] * el.vx[e] + el.vy[e] * el.vy[e];
+        if (!std::isfinite(el.x[e]) || !std::isfinite(el.y[e]) || !std::isfinite(el.theta[e]) ||
+            !std::isfinite(v2) || v2 > lim2)
+            return static_cast<int>(e);
+    }
+    return -1;
+}
+
+} // namespace mcafrac

@@ -1,0 +1,80 @@
+// A running MCA simulation: the stores, the model constants, the constraints and the flat time
+// step (ARCHITECTURE.md "One time step"; shared note §12).
+#pragma once
+
+#include "core/boundary.hpp"
+#include "core/geometry.hpp"
+#include "core/model.hpp"
+#include "core/store.hpp"
+#include "core/timers.hpp"
+
+#include <string>
+
+namespace mcafrac {
+
+/// Resultant of the internal forces on a group, sign-reversed: the force the supports exert
+/// (N/m, N·m/m).
+struct Reaction {
+    double fx = 0, fy = 0, torque = 0;
+};
+
+class Simulation {
+public:
+    /// Lays the elements of `lattice` into the stores, bonds every pair, and computes masses and
+    /// pair viscosities from `model`. `dt` is the time step (s), not checked here.
+    Simulation(Lattice lattice, Model model, double dt);
+
+    /// Adds a boundary condition on a named group of the lattice (throws std::invalid_argument
+    /// for an unknown group).
+    void add_boundary(const BoundaryCondition& bc);
+
+    /// Runs phases 2–7 once at t = 0 so that the first step has forces (shared note §12).
+    void initialize();
+
+    /// One velocity-Verlet step of length dt.
+    void step();
+
+    /// Phases 2–7 alone on the current positions and angles (no integration, time unchanged):
+    /// for kinematically driven checks such as a prescribed rigid rotation.
+    void compute_forces();
+
+    /// Removes every boundary condition (the prescribed flags are cleared too).
+    void clear_boundaries();
+
+    /// Σ ½mv² + ½Jω² (J/m).
+    double kinetic_energy() const;
+    /// Elastic energy of the many-body law (J/m): Σ_pairs ½ S (c_i+c_j)[(σ − m_p)² + τ²] +
+    /// Σ_elements ½ κ_k ϑ_k², with m_p the pair's many-body part; exact for small strain while
+    /// the set of active faces is fixed (docs/model.md §8).
+    double elastic_energy() const;
+    /// Reaction on a group (after the last force computation).
+    Reaction reaction(const std::string& group) const;
+    /// Largest |F| over the free components of all elements (N/m): the static residual.
+    double residual_force() const;
+    /// Index of the first element whose state is not finite or whose speed exceeds
+    /// `speed_limit` (m/s); −1 if none.
+    int find_blow_up(double speed_limit) const;
+
+    const Lattice& lattice() const { return lattice_; }
+    const Model& model() const { return model_; }
+    double time_step() const { return dt_; }
+    double time() const { return time_; }
+    long steps() const { return steps_; }
+    const PhaseTimers& timers() const { return timers_; }
+
+    ElementStore el;
+    PairStore pr;
+    /// Absolute-velocity damping (1/s) for static relaxation only (0 in loading runs).
+    double mass_damping = 0.0;
+
+private:
+    Lattice lattice_;
+    Model model_;
+    Constraints constraints_;
+    double dt_ = 0;
+    double time_ = 0;
+    long steps_ = 0;
+    PhaseTimers timers_;
+};
+
+} // namespace mcafrac

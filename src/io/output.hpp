@@ -1,0 +1,39 @@
+// Outputs of a run: VTU grids of the elements and pairs, the loading diagram (CSV) and atomic
+// text writes. Bookkeeping only; the quantities come from the Simulation.
+#pragma once
+
+#include "core/simulation.hpp"
+#include "io/vtu.hpp"
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace mcafrac {
+
+/// Element data as a VTU point cloud (one vertex per element): id, body, radius, displacement,
+/// velocity, rotation, angular velocity, stress components (Pa), von Mises, mean stress.
+VtuGrid element_grid(const Simulation& sim);
+
+/// Pairs as VTU lines between element centres: bonded flag, state (0 bonded, 1 contact,
+/// 2 open), interface flag, transmitted face stresses σ and τ (Pa).
+VtuGrid pair_grid(const Simulation& sim);
+
+/// Writes `text` to `path` through a temporary file and a rename.
+void write_text_atomic(const std::string& path, const std::string& text);
+
+/// A CSV file written row by row and flushed after every row, so a killed run keeps all rows.
+class CsvWriter {
+public:
+    CsvWriter(const std::string& path, const std::vector<std::string>& columns);
+    ~CsvWriter();
+    CsvWriter(const CsvWriter&) = delete;
+    CsvWriter& operator=(const CsvWriter&) = delete;
+    void row(const std::vector<double>& values);
+
+private:
+    std::FILE* file_ = nullptr;
+    std::size_t columns_ = 0;
+};
+
+} // namespace mcafrac

@@ -1,0 +1,36 @@
+// Progress display of long runs: a self-updating line (percent, rate, ETA) on a terminal, plain
+// periodic lines otherwise (logs, CI).
+#pragma once
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+
+namespace mcafrac {
+
+class Progress {
+public:
+    /// `total` units of work (e.g. steps); output goes to `out` (stderr by default);
+    /// `enabled` = false silences it.
+    Progress(long total, std::string unit, bool enabled, std::FILE* out = stderr);
+    /// Reports that `done` units are complete; `extra` is appended to the line.
+    void update(long done, const std::string& extra = {});
+    /// Ends the display (a final line with the total time).
+    void finish(const std::string& extra = {});
+
+private:
+    void print(long done, const std::string& extra, bool final);
+
+    using clock = std::chrono::steady_clock;
+    long total_;
+    std::string unit_;
+    bool enabled_, tty_;
+    std::FILE* out_;
+    clock::time_point start_, last_;
+    int last_decile_ = -1;
+};
+
+/// "1h02m", "3m05s", "12.3s".
+std::string format_duration(double seconds);
+
+} // namespace mcafrac
