@@ -97,13 +97,31 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
         return std::lround(k * spacing) == step;
     };
 
+    CsvWriter broken((dir / "broken_pairs.csv").string(),
+                     {"step", "time_s", "i", "j", "x_m", "y_m", "criterion_value", "kind"});
+    auto log_breaks = [&]() {
+        for (const BreakEvent& b : sim.last_breaks()) {
+            const int i = sim.pr.i[b.pair], j = sim.pr.j[b.pair];
+            char buf[256];
+            std::snprintf(buf, sizeof buf, "%ld,%.10g,%d,%d,%.10g,%.10g,%.10g,%s", sim.steps(),
+                          sim.time(), i, j, 0.5 * (sim.el.x[i] + sim.el.x[j]),
+                          0.5 * (sim.el.y[i] + sim.el.y[j]), b.index,
+                          sim.pr.interface[b.pair] ? "interface" : "bulk");
+            broken.line(buf);
+        }
+    };
+
     double peak = -std::numeric_limits<double>::infinity(), u_at_peak = 0;
+    double max_ke_ratio = 0; // kinetic / elastic energy before the first break, after the ramp
     auto record = [&]() {
         const double force = component(sim.reaction(ex.driven_group), ex.driven);
         const double support = -component(sim.reaction(ex.support_group), ex.driven);
         const double u = ex.motion.displacement(sim.time());
-        load.row({double(sim.steps()), sim.time(), u, force, force / ex.contact_width, support,
-                  sim.kinetic_energy(), sim.elastic_energy(), 0.0});
+        const double ke = sim.kinetic_energy(), w = sim.elastic_energy();
+        if (sim.broken_pairs() == 0 && sim.time() > ex.motion.ramp_time && w > 0)
+            max_ke_ratio = std::max(max_ke_ratio, ke / w);
+        load.row({double(sim.steps()), sim.time(), u, force, force / ex.contact_width, support, ke,
+                  w, double(sim.broken_pairs())});
     };
 
     double c_p_max = 0;
@@ -117,19 +135,35 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
         snapshot();
     Progress progress(ex.total_steps, "steps", opt.progress);
     int status = 0;
-    std::string failure;
+    std::string failure, stop_reason = "max_displacement";
+    double low_since = -1; // time since which the force has been below the detachment level
     for (long s = 1; s <= ex.total_steps; ++s) {
         sim.step();
+        log_breaks();
         const double force = component(sim.reaction(ex.driven_group), ex.driven);
         if (force > peak) {
             peak = force;
             u_at_peak = ex.motion.displacement(sim.time());
         }
-        if (s % load_every == 0 || s == ex.total_steps)
+        bool last = s == ex.total_steps;
+        // Detachment: after bonds have broken, the force stays below a fraction of the peak.
+        if (cfg.run.stop_at_detachment && sim.broken_pairs() > 0 && peak > 0) {
+            if (force < cfg.run.detachment_fraction * peak) {
+                if (low_since < 0)
+                    low_since = sim.time();
+                if (sim.time() - low_since >= ex.detachment_hold) {
+                    last = true;
+                    stop_reason = "detached";
+                }
+            } else {
+                low_since = -1;
+            }
+        }
+        if (s % load_every == 0 || last)
             record();
-        if (frame_due(s))
+        if (frame_due(s) || (last && s != ex.total_steps))
             snapshot();
-        if (s % 100 == 0 || s == ex.total_steps) {
+        if (s % 100 == 0 || last) {
             const int bad = sim.find_blow_up(speed_limit);
             if (bad >= 0) {
                 char buf[256];
@@ -141,16 +175,27 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
                               std::hypot(sim.el.vx[bad], sim.el.vy[bad]));
                 failure = buf;
                 status = 1;
+                stop_reason = "blow-up";
                 write_vtu((dir / "vtu" / "blowup_elements.vtu").string(), element_grid(sim));
                 break;
             }
-            char extra[64];
-            std::snprintf(extra, sizeof extra, "F = %.4g N/m", force);
+            char extra[96];
+            std::snprintf(extra, sizeof extra, "F = %.4g N/m, broken %ld", force,
+                          sim.broken_pairs());
             progress.update(s, extra);
         }
+        if (last)
+            break;
     }
     if (status == 0)
         progress.finish();
+    // A quasi-static run has kinetic ≪ elastic energy before the peak (shared note §8).
+    const bool quasi_static = max_ke_ratio < 0.01;
+    if (!quasi_static)
+        std::fprintf(stderr,
+                     "mcafrac: warning: kinetic/elastic energy ratio reached %.3g before the "
+                     "first break: the loading is not quasi-static (lower loading.velocity)\n",
+                     max_ke_ratio);
 
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
@@ -176,9 +221,16 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
     j["final_displacement_m"] = ex.motion.displacement(sim.time());
     j["loading_velocity_m_per_s"] = ex.motion.velocity;
     j["ramp_time_s"] = ex.motion.ramp_time;
+    j["stop_reason"] = stop_reason;
     j["peak_force_N_per_m"] = peak;
     j["peak_nominal_stress_Pa"] = peak / ex.contact_width;
+    j["strength_Pa"] = peak / ex.contact_width;
     j["displacement_at_peak_m"] = u_at_peak;
+    j["broken_pairs"] = sim.broken_pairs();
+    j["criterion"] = cfg.fracture.criterion;
+    j["threshold_factor"] = ex.threshold_factor;
+    j["max_kinetic_to_elastic_before_break"] = max_ke_ratio;
+    j["quasi_static"] = quasi_static;
     j["wall_seconds"] = wall;
     j["element_steps_per_second"] = wall > 0 ? double(sim.el.n) * sim.steps() / wall : 0.0;
     for (int p = 0; p < static_cast<int>(Phase::count); ++p)
@@ -189,8 +241,9 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
         std::fprintf(stderr, "mcafrac: error: %s\n", failure.c_str());
         return status;
     }
-    std::printf("peak force %.6g N/m, peak nominal stress %.6g Pa at displacement %.4g m\n", peak,
-                peak / ex.contact_width, u_at_peak);
+    std::printf("strength %.6g Pa (peak force %.6g N/m at displacement %.4g m), %ld broken pairs, "
+                "stopped: %s\n",
+                peak / ex.contact_width, peak, u_at_peak, sim.broken_pairs(), stop_reason.c_str());
     std::printf("%ld steps, %zu elements, %.1f s wall; outputs in %s\n", sim.steps(), sim.el.n,
                 wall, opt.out_dir.c_str());
     return 0;

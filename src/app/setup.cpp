@@ -82,6 +82,21 @@ Experiment build_experiment(const Config& cfg) {
 
     ex.sim = std::make_unique<Simulation>(std::move(lattice), std::move(model), dt);
     Simulation& sim = *ex.sim;
+
+    // Fracture: one criterion, strengths scaled by the mesh-dependent factor (d0/d)^λ.
+    const auto& fr = cfg.fracture;
+    ex.threshold_factor = size_factor(d, fr.reference_size, fr.size_exponent);
+    FractureRule rule;
+    rule.params.kind = parse_criterion(fr.criterion);
+    rule.params.tensile_strength = fr.threshold;
+    rule.params.compressive_strength = fr.compressive_strength;
+    rule.params = scaled(rule.params, ex.threshold_factor);
+    rule.interface_only = fr.pairs == "interface";
+    sim.set_fracture(rule);
+    // Detached: the force must stay low for several wave transits, so that ringing after the
+    // last break cannot end the run early.
+    ex.detachment_hold =
+        cfg.run.detachment_hold > 0 ? cfg.run.detachment_hold : 10.0 * ex.sample_height / c_p;
     if (cfg.loading.mode == "tension") {
         // Punch top row pulled up, free sideways, rigid-platen rotation; half-space bottom row
         // held vertically, free sideways but for one pinned element (shared note §13).

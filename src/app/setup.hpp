@@ -22,6 +22,8 @@ struct Experiment {
     double critical_time_step = 0;   ///< Δt_crit (s)
     double end_time = 0;             ///< time at which the driven row reaches max_displacement (s)
     long total_steps = 0;            ///< steps to end_time (capped by run.max_steps)
+    double threshold_factor = 1;     ///< (d0/d)^λ applied to every strength (paper Eq. 12)
+    double detachment_hold = 0;      ///< time the force must stay below the fraction (s)
 };
 
 /// Builds the experiment. Throws ConfigError (naming the key) for inputs that pass the schema

@@ -139,6 +139,14 @@ struct MaxNormal {
     }
 };
 
+/// Which pairs may break and by which criterion (strengths already scaled to the element size).
+struct FractureRule {
+    CriterionParams params;
+    bool interface_only = false; ///< only pairs joining two bodies may break (fracture.pairs)
+
+    bool enabled() const { return params.kind != CriterionKind::none; }
+};
+
 /// Failure index of one bonded pair (break when ≥ 1): the single entry point of the solver loop.
 /// `pair_stress` is Σ^(ij) (see pair_stress()), `face_sigma` the elastic normal stress σ_ij on
 /// the pair's contact face (Pa, tension +).

@@ -132,6 +132,27 @@ void element_tensors(const Model& model, ElementStore& el, const PairStore& pr) 
         el.szz[e] = model.law[el.material[e]].zz_factor * (el.sxx[e] + el.syy[e]);
 }
 
+void evaluate_criteria(const FractureRule& rule, const ElementStore& el, const PairStore& pr,
+                       std::vector<BreakEvent>& out) {
+    if (!rule.enabled())
+        return;
+    for (std::size_t p = 0; p < pr.m; ++p) {
+        if (!pr.bonded[p] || (rule.interface_only && !pr.interface[p]))
+            continue;
+        const int i = pr.i[p], j = pr.j[p];
+        const Stress t = pair_stress({el.sxx[i], el.syy[i], el.sxy[i], el.szz[i]},
+                                     {el.sxx[j], el.syy[j], el.sxy[j], el.szz[j]});
+        const double f = failure_index(t, pr.sigma[p], rule.params);
+        if (f >= 1.0)
+            out.push_back({static_cast<int>(p), f});
+    }
+}
+
+void break_pairs(const std::vector<BreakEvent>& events, PairStore& pr) {
+    for (const BreakEvent& b : events)
+        pr.bonded[b.pair] = 0; // σ, τ stay: they are now the virtual state σ*, τ*
+}
+
 void pair_forces(const Model& model, ElementStore& el, const PairStore& pr) {
     std::fill(el.fx.begin(), el.fx.end(), 0.0);
     std::fill(el.fy.begin(), el.fy.end(), 0.0);

@@ -3,6 +3,7 @@
 // stresses are per metre of thickness.
 #pragma once
 
+#include "core/criteria.hpp"
 #include "core/geometry.hpp"
 #include "core/model.hpp"
 #include "core/store.hpp"
@@ -31,6 +32,21 @@ void pair_update(const Model& model, double dt, ElementStore& el, PairStore& pr)
 
 /// Phase 5: element average stress σ̄ (§5.4), elastic parts only, with σzz per plane condition.
 void element_tensors(const Model& model, ElementStore& el, const PairStore& pr);
+
+/// A bonded pair that reached its criterion in this step.
+struct BreakEvent {
+    int pair = 0;
+    double index = 0; ///< failure index f ≥ 1
+};
+
+/// Phase 6: failure index of every bonded pair that may break (paper Eq. 5 and the other
+/// criteria, on the elastic pair tensor ½(σ̄_i + σ̄_j) and the face stress σ_ij); appends the
+/// pairs with f ≥ 1 to `out` in pair order. Does not switch them (see break_pairs).
+void evaluate_criteria(const FractureRule& rule, const ElementStore& el, const PairStore& pr,
+                       std::vector<BreakEvent>& out);
+
+/// Switches the pairs of `events` to unbonded, keeping σ* = σ and τ* = τ (shared note §9).
+void break_pairs(const std::vector<BreakEvent>& events, PairStore& pr);
 
 /// Phase 7: forces and torques from the active faces (§6).
 void pair_forces(const Model& model, ElementStore& el, const PairStore& pr);

@@ -58,9 +58,13 @@ void Simulation::compute_forces() {
     timers_.start(Phase::tensors);
     element_tensors(model_, el, pr);
     timers_.start(Phase::criteria);
-    // Fracture criteria are evaluated here (docs/model.md §9); none in this model yet.
+    breaks_.clear();
+    evaluate_criteria(fracture_, el, pr, breaks_);
     timers_.start(Phase::forces);
     pair_forces(model_, el, pr);
+    // Breaking takes effect from the next step (shared note §12).
+    break_pairs(breaks_, pr);
+    broken_total_ += static_cast<long>(breaks_.size());
     timers_.stop();
 }
 

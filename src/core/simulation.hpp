@@ -5,6 +5,7 @@
 #include "core/boundary.hpp"
 #include "core/geometry.hpp"
 #include "core/model.hpp"
+#include "core/phases.hpp"
 #include "core/store.hpp"
 #include "core/timers.hpp"
 
@@ -37,6 +38,14 @@ public:
     /// Phases 2–7 alone on the current positions and angles (no integration, time unchanged):
     /// for kinematically driven checks such as a prescribed rigid rotation.
     void compute_forces();
+
+    /// Sets the fracture criterion (default: none, bonds never break).
+    void set_fracture(const FractureRule& rule) { fracture_ = rule; }
+    const FractureRule& fracture() const { return fracture_; }
+    /// Pairs broken in the last call of compute_forces (step or initialize).
+    const std::vector<BreakEvent>& last_breaks() const { return breaks_; }
+    /// Pairs broken since the start.
+    long broken_pairs() const { return broken_total_; }
 
     /// Removes every boundary condition (the prescribed flags are cleared too).
     void clear_boundaries();
@@ -71,6 +80,9 @@ private:
     Lattice lattice_;
     Model model_;
     Constraints constraints_;
+    FractureRule fracture_;
+    std::vector<BreakEvent> breaks_;
+    long broken_total_ = 0;
     double dt_ = 0;
     double time_ = 0;
     long steps_ = 0;

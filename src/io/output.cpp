@@ -100,9 +100,14 @@ CsvWriter::~CsvWriter() {
         std::fclose(file_);
 }
 
+void CsvWriter::line(const std::string& text) {
+    std::fprintf(file_, "%s\n", text.c_str());
+    std::fflush(file_);
+}
+
 void CsvWriter::row(const std::vector<double>& values) {
     for (std::size_t c = 0; c < values.size() && c < columns_; ++c)
-        std::fprintf(file_, "%s%.10g", c ? "," : "", values[c]);
+        std::fprintf(file_, "%s%.10g", c ? "," : "", values[c] + 0.0); // + 0.0: no "-0"
     std::fprintf(file_, "\n");
     std::fflush(file_);
 }

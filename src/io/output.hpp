@@ -30,6 +30,8 @@ public:
     CsvWriter(const CsvWriter&) = delete;
     CsvWriter& operator=(const CsvWriter&) = delete;
     void row(const std::vector<double>& values);
+    /// A pre-formatted line (without the newline), for rows with text columns.
+    void line(const std::string& text);
 
 private:
     std::FILE* file_ = nullptr;
