@@ -91,7 +91,9 @@ Experiment build_experiment(const Config& cfg) {
     rule.params.tensile_strength = fr.threshold;
     rule.params.compressive_strength = fr.compressive_strength;
     rule.params = scaled(rule.params, ex.threshold_factor);
+    rule.params.max_normal_use_principal = fr.max_normal_stress == "principal";
     rule.interface_only = fr.pairs == "interface";
+    rule.face_tensor = fr.pair_tensor == "face";
     sim.set_fracture(rule);
     // Detached: the force must stay low for several wave transits, so that ringing after the
     // last break cannot end the run early.

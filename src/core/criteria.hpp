@@ -90,6 +90,18 @@ inline Stress pair_stress(const Stress& a, const Stress& b) {
     return {0.5 * (a.xx + b.xx), 0.5 * (a.yy + b.yy), 0.5 * (a.xy + b.xy), 0.5 * (a.zz + b.zz)};
 }
 
+/// Pair tensor built on the contact face (note A6, alternative): in the pair frame (n, t),
+/// σ_nn = σ_ij and σ_nt = τ_ij are the face's own stresses, σ_tt = t·½(σ̄_i + σ̄_j)·t and σ_zz the
+/// mean of the elements'. Returned as (xx = nn, yy = tt, xy = nt, zz): every criterion uses only
+/// invariants or principal values, so the frame does not matter. (nx, ny) is the unit normal.
+inline Stress face_frame_stress(const Stress& a, const Stress& b, double face_sigma,
+                                double face_tau, double nx, double ny) {
+    const Stress m = pair_stress(a, b);
+    const double tx = -ny, ty = nx;
+    const double tt = tx * tx * m.xx + 2.0 * tx * ty * m.xy + ty * ty * m.yy;
+    return {face_sigma, tt, face_tau, m.zz};
+}
+
 /// Principal stresses σ1 ≥ σ2 ≥ σ3 (Pa): the in-plane eigenvalues (σxx+σyy)/2 ± R,
 /// R = √(((σxx−σyy)/2)² + σxy²), together with σzz, sorted descending.
 inline std::array<double, 3> principal_stresses(const Stress& s) {
@@ -143,6 +155,8 @@ struct MaxNormal {
 struct FractureRule {
     CriterionParams params;
     bool interface_only = false; ///< only pairs joining two bodies may break (fracture.pairs)
+    /// false: Σ = ½(σ̄_i + σ̄_j) (pair_stress); true: face_frame_stress (note §10, A6).
+    bool face_tensor = false;
 
     bool enabled() const { return params.kind != CriterionKind::none; }
 };

@@ -7,6 +7,22 @@
 
 namespace mcafrac {
 
+namespace {
+
+/// atan2(s, c) for the angle between two unit vectors, s = sin, c = cos. Per-step pair rotations
+/// are tiny (|Δφ| ≲ v Δt / d ≪ 1e-3), so the odd series atan z = z − z³/3 + z⁵/5 − z⁷/7 of
+/// z = s/c is used for |z| < 1e-2, where its truncation error z⁹/9 < 1.2e-19 is below double
+/// round-off; larger angles fall back to atan2.
+inline double small_angle(double s, double c) {
+    if (c > 0.0 && std::abs(s) < 1e-2 * c) {
+        const double z = s / c, z2 = z * z;
+        return z * (1.0 - z2 * (1.0 / 3.0 - z2 * (1.0 / 5.0 - z2 * (1.0 / 7.0))));
+    }
+    return std::atan2(s, c);
+}
+
+} // namespace
+
 void half_kick(ElementStore& el, double dt, double mass_damping) {
     const double h = 0.5 * dt;
     const double keep = mass_damping > 0 ? std::exp(-mass_damping * h) : 1.0;
@@ -35,7 +51,7 @@ void pair_kinematics(const Box& box, const ElementStore& el, PairStore& pr) {
         const double r = pr.r[p];
         // Rotation of the pair axis from the old normal n to the new one.
         const double dphi =
-            std::atan2(pr.nx[p] * ny - pr.ny[p] * nx, pr.nx[p] * nx + pr.ny[p] * ny);
+            small_angle(pr.nx[p] * ny - pr.ny[p] * nx, pr.nx[p] * nx + pr.ny[p] * ny);
         const double qi = pr.qi[p], qj = r - qi;
         const double dth_i = el.theta[i] - el.theta_old[i];
         const double dth_j = el.theta[j] - el.theta_old[j];
@@ -140,8 +156,11 @@ void evaluate_criteria(const FractureRule& rule, const ElementStore& el, const P
         if (!pr.bonded[p] || (rule.interface_only && !pr.interface[p]))
             continue;
         const int i = pr.i[p], j = pr.j[p];
-        const Stress t = pair_stress({el.sxx[i], el.syy[i], el.sxy[i], el.szz[i]},
-                                     {el.sxx[j], el.syy[j], el.sxy[j], el.szz[j]});
+        const Stress si{el.sxx[i], el.syy[i], el.sxy[i], el.szz[i]};
+        const Stress sj{el.sxx[j], el.syy[j], el.sxy[j], el.szz[j]};
+        const Stress t = rule.face_tensor
+                             ? face_frame_stress(si, sj, pr.sigma[p], pr.tau[p], pr.nx[p], pr.ny[p])
+                             : pair_stress(si, sj);
         const double f = failure_index(t, pr.sigma[p], rule.params);
         if (f >= 1.0)
             out.push_back({static_cast<int>(p), f});

@@ -148,7 +148,7 @@ int Simulation::find_blow_up(double speed_limit) const {
     for (std::size_t e = 0; e < el.n; ++e) {
         const double v2 = el.vx[e] * el.vx[e] + el.vy[e] * el.vy[e];
         if (!std::isfinite(el.x[e]) || !std::isfinite(el.y[e]) || !std::isfinite(el.theta[e]) ||
-            !std::isfinite(v2) || v2 > lim2)
+            !std::isfinite(el.omega[e]) || !std::isfinite(v2) || v2 > lim2)
             return static_cast<int>(e);
     }
     return -1;

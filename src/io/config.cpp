@@ -288,6 +288,8 @@ std::vector<Section> schema(Config& c) {
                      {"size_exponent", &f.size_exponent, "", any()},
                      {"reference_size", &f.reference_size, "m", gt(0)},
                      {"friction", &f.friction, "", ge(0)},
+                     {"pair_tensor", &f.pair_tensor, "", any(), {"mean", "face"}},
+                     {"max_normal_stress", &f.max_normal_stress, "", any(), {"face", "principal"}},
                  }});
     s.push_back({{"run"},
                  {

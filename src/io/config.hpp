@@ -72,6 +72,11 @@ struct Config {
         double size_exponent = 0.0;        ///< λ in Y(d) = Y0 (d0/d)^λ (signed)
         double reference_size = 1e-3;      ///< d0 (m), > 0
         double friction = 0.3;             ///< μ of unbonded faces, ≥ 0
+        /// Pair stress tensor the criteria see: "mean" = ½(σ̄_i + σ̄_j) (note A6, default), or
+        /// "face" = the face's own σ_ij, τ_ij in the pair frame with σ_tt, σ_zz averaged.
+        std::string pair_tensor = "mean";
+        /// max_normal only: "face" = face stress σ_ij ≥ σ_t (default), "principal" = σ1 ≥ σ_t.
+        std::string max_normal_stress = "face";
         bool operator==(const Fracture&) const = default;
     } fracture;
 
