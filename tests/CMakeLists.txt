@@ -33,3 +33,6 @@ foreach(cli_case help no_config unknown_key bad_plane time_step unwritable valid
             ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli/${cli_case} ${cli_case})
   set_tests_properties(regression.cli.${cli_case} PROPERTIES LABELS regression TIMEOUT 60)
 endforeach()
+
+# Fracture: analytic break times, scaled threshold, symmetric pull-off, contact friction.
+mcafrac_test(test_fracture verification/test_fracture.cpp verification mcafrac_app)

@@ -111,7 +111,6 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
         }
     };
 
-    double peak = -std::numeric_limits<double>::infinity(), u_at_peak = 0;
     double max_ke_ratio = 0; // kinetic / elastic energy before the first break, after the ramp
     auto record = [&]() {
         const double force = component(sim.reaction(ex.driven_group), ex.driven);
@@ -136,28 +135,16 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
     Progress progress(ex.total_steps, "steps", opt.progress);
     int status = 0;
     std::string failure, stop_reason = "max_displacement";
-    double low_since = -1; // time since which the force has been below the detachment level
+    LoadMonitor monitor(cfg.run.detachment_fraction, ex.detachment_hold);
     for (long s = 1; s <= ex.total_steps; ++s) {
         sim.step();
         log_breaks();
         const double force = component(sim.reaction(ex.driven_group), ex.driven);
-        if (force > peak) {
-            peak = force;
-            u_at_peak = ex.motion.displacement(sim.time());
-        }
+        monitor.update(sim.time(), force, ex.motion.displacement(sim.time()), sim.broken_pairs());
         bool last = s == ex.total_steps;
-        // Detachment: after bonds have broken, the force stays below a fraction of the peak.
-        if (cfg.run.stop_at_detachment && sim.broken_pairs() > 0 && peak > 0) {
-            if (force < cfg.run.detachment_fraction * peak) {
-                if (low_since < 0)
-                    low_since = sim.time();
-                if (sim.time() - low_since >= ex.detachment_hold) {
-                    last = true;
-                    stop_reason = "detached";
-                }
-            } else {
-                low_since = -1;
-            }
+        if (cfg.run.stop_at_detachment && monitor.detached()) {
+            last = true;
+            stop_reason = "detached";
         }
         if (s % load_every == 0 || last)
             record();
@@ -197,6 +184,7 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
                      "first break: the loading is not quasi-static (lower loading.velocity)\n",
                      max_ke_ratio);
 
+    const double peak = monitor.peak(), u_at_peak = monitor.displacement_at_peak();
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     nlohmann::ordered_json j;
@@ -227,6 +215,8 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
     j["strength_Pa"] = peak / ex.contact_width;
     j["displacement_at_peak_m"] = u_at_peak;
     j["broken_pairs"] = sim.broken_pairs();
+    if (sim.broken_pairs() > 0)
+        j["initiation_stress_Pa"] = monitor.first_break_force() / ex.contact_width;
     j["criterion"] = cfg.fracture.criterion;
     j["threshold_factor"] = ex.threshold_factor;
     j["max_kinetic_to_elastic_before_break"] = max_ke_ratio;

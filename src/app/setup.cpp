@@ -16,6 +16,23 @@ double sample_height(const Config& cfg) {
 
 } // namespace
 
+void LoadMonitor::update(double t, double force, double displacement, long broken) {
+    if (force > peak_) {
+        peak_ = force;
+        u_peak_ = displacement;
+    }
+    if (broken > 0 && std::isnan(first_break_))
+        first_break_ = force;
+    if (broken == 0 || peak_ <= 0 || force >= fraction_ * peak_) {
+        low_since_ = -1;
+        return;
+    }
+    if (low_since_ < 0)
+        low_since_ = t;
+    if (t - low_since_ >= hold_)
+        detached_ = true;
+}
+
 double loading_velocity(const Config& cfg) {
     return cfg.loading.velocity > 0 ? cfg.loading.velocity
                                     : cfg.loading.strain_rate * sample_height(cfg);

@@ -5,6 +5,7 @@
 #include "core/simulation.hpp"
 #include "io/config.hpp"
 
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -24,6 +25,27 @@ struct Experiment {
     long total_steps = 0;            ///< steps to end_time (capped by run.max_steps)
     double threshold_factor = 1;     ///< (d0/d)^λ applied to every strength (paper Eq. 12)
     double detachment_hold = 0;      ///< time the force must stay below the fraction (s)
+};
+
+/// Peak tracking and the detachment test of a loading run: detached once bonds have broken and
+/// the driven force has stayed below `fraction` × peak for `hold` seconds.
+class LoadMonitor {
+public:
+    LoadMonitor(double fraction, double hold) : fraction_(fraction), hold_(hold) {}
+    /// Feeds the force (N/m) and displacement (m) at time t (s); `broken` = pairs broken so far.
+    void update(double t, double force, double displacement, long broken);
+    bool detached() const { return detached_; }
+    double peak() const { return peak_; }
+    double displacement_at_peak() const { return u_peak_; }
+    /// Force at the step of the first broken pair (crack initiation); NaN if none broke.
+    double first_break_force() const { return first_break_; }
+
+private:
+    double fraction_, hold_;
+    double peak_ = -1e300, u_peak_ = 0;
+    double low_since_ = -1;
+    double first_break_ = std::numeric_limits<double>::quiet_NaN();
+    bool detached_ = false;
 };
 
 /// Builds the experiment. Throws ConfigError (naming the key) for inputs that pass the schema

@@ -117,6 +117,9 @@ void pair_update(const Model& model, double dt, ElementStore& el, PairStore& pr)
         const double visc = active ? pr.eta[p] * inv_dt / model.d : 0.0;
         pr.sigma_v[p] = visc * pr.dr[p];
         pr.tau_v[p] = visc * pr.dl[p];
+        // A contact never pulls: the viscous part may not turn its compression into tension.
+        if (!pr.bonded[p])
+            pr.sigma_v[p] = std::min(pr.sigma_v[p], -pr.sigma[p]);
         pr.qi[p] += inc.d_qi;
         pr.r[p] = pr.r_new[p];
         pr.nx[p] = pr.nx_new[p];
