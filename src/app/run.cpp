@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -111,14 +112,16 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
         }
     };
 
-    double max_ke_ratio = 0; // kinetic / elastic energy before the first break, after the ramp
+    // Records before the first break, for the quasi-static check: kinetic, elastic, top and
+    // bottom forces.
+    std::vector<std::array<double, 4>> pre_break;
     auto record = [&]() {
         const double force = component(sim.reaction(ex.driven_group), ex.driven);
         const double support = -component(sim.reaction(ex.support_group), ex.driven);
         const double u = ex.motion.displacement(sim.time());
         const double ke = sim.kinetic_energy(), w = sim.elastic_energy();
-        if (sim.broken_pairs() == 0 && sim.time() > ex.motion.ramp_time && w > 0)
-            max_ke_ratio = std::max(max_ke_ratio, ke / w);
+        if (sim.broken_pairs() == 0)
+            pre_break.push_back({ke, w, force, support});
         load.row({double(sim.steps()), sim.time(), u, force, force / ex.contact_width, support, ke,
                   w, double(sim.broken_pairs())});
     };
@@ -175,14 +178,27 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
             break;
     }
     if (status == 0)
-        progress.finish();
-    // A quasi-static run has kinetic ≪ elastic energy before the peak (shared note §8).
-    const bool quasi_static = max_ke_ratio < 0.01;
+        progress.finish(sim.steps());
+    // Quasi-static check (shared note §8): kinetic ≪ elastic energy, and the driven and the
+    // supported rows carry the same force, over the loading stage before the first break. Only
+    // records with at least a quarter of the last pre-break elastic energy count, so that the
+    // start-up transient does not dominate.
+    double max_ke_ratio = 0, max_mismatch = 0;
+    if (!pre_break.empty()) {
+        const double w_last = pre_break.back()[1];
+        for (const auto& [ke, w, top, bottom] : pre_break)
+            if (w > 0 && w >= 0.25 * w_last) {
+                max_ke_ratio = std::max(max_ke_ratio, ke / w);
+                max_mismatch = std::max(max_mismatch, std::abs(top - bottom) / std::abs(top));
+            }
+    }
+    const bool quasi_static = max_ke_ratio < 0.01 && max_mismatch < 0.01;
     if (!quasi_static)
         std::fprintf(stderr,
-                     "mcafrac: warning: kinetic/elastic energy ratio reached %.3g before the "
-                     "first break: the loading is not quasi-static (lower loading.velocity)\n",
-                     max_ke_ratio);
+                     "mcafrac: warning: the loading is not quasi-static before the first break "
+                     "(kinetic/elastic energy up to %.3g, top/bottom force mismatch up to %.3g; "
+                     "both should stay below 0.01): lower loading.velocity\n",
+                     max_ke_ratio, max_mismatch);
 
     const double peak = monitor.peak(), u_at_peak = monitor.displacement_at_peak();
     const double wall =
@@ -220,6 +236,7 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
     j["criterion"] = cfg.fracture.criterion;
     j["threshold_factor"] = ex.threshold_factor;
     j["max_kinetic_to_elastic_before_break"] = max_ke_ratio;
+    j["max_reaction_mismatch_before_break"] = max_mismatch;
     j["quasi_static"] = quasi_static;
     j["wall_seconds"] = wall;
     j["element_steps_per_second"] = wall > 0 ? double(sim.el.n) * sim.steps() / wall : 0.0;

@@ -90,11 +90,16 @@ Experiment build_experiment(const Config& cfg) {
         dt = cfg.run.time_step;
     }
 
-    double c_p = std::numeric_limits<double>::infinity();
-    for (const auto& c : model.constants)
+    // Ramp over ≳ 5 fundamental periods (shared note §8): 10·L/c with the slowest wave speed of
+    // the loading mode (P waves in tension, S waves in shear).
+    double c_p = std::numeric_limits<double>::infinity(), c_s = c_p;
+    for (const auto& c : model.constants) {
         c_p = std::min(c_p, c.c_p);
+        c_s = std::min(c_s, c.c_s);
+    }
+    const double c_load = cfg.loading.mode == "shear" ? c_s : c_p;
     const double ramp =
-        cfg.loading.ramp_time > 0 ? cfg.loading.ramp_time : 10.0 * ex.sample_height / c_p;
+        cfg.loading.ramp_time > 0 ? cfg.loading.ramp_time : 10.0 * ex.sample_height / c_load;
     ex.motion = {loading_velocity(cfg), ramp};
 
     ex.sim = std::make_unique<Simulation>(std::move(lattice), std::move(model), dt);
@@ -115,7 +120,7 @@ Experiment build_experiment(const Config& cfg) {
     // Detached: the force must stay low for several wave transits, so that ringing after the
     // last break cannot end the run early.
     ex.detachment_hold =
-        cfg.run.detachment_hold > 0 ? cfg.run.detachment_hold : 10.0 * ex.sample_height / c_p;
+        cfg.run.detachment_hold > 0 ? cfg.run.detachment_hold : 10.0 * ex.sample_height / c_load;
     if (cfg.loading.mode == "tension") {
         // Punch top row pulled up, free sideways, rigid-platen rotation; half-space bottom row
         // held vertically, free sideways but for one pinned element (shared note §13).

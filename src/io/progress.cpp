@@ -38,10 +38,10 @@ void Progress::update(long done, const std::string& extra) {
     print(done, extra, false);
 }
 
-void Progress::finish(const std::string& extra) {
+void Progress::finish(long done, const std::string& extra) {
     if (!enabled_)
         return;
-    print(total_, extra, true);
+    print(done, extra, true);
 }
 
 void Progress::print(long done, const std::string& extra, bool final) {

@@ -15,8 +15,8 @@ public:
     Progress(long total, std::string unit, bool enabled, std::FILE* out = stderr);
     /// Reports that `done` units are complete; `extra` is appended to the line.
     void update(long done, const std::string& extra = {});
-    /// Ends the display (a final line with the total time).
-    void finish(const std::string& extra = {});
+    /// Ends the display with a final line: `done` units in the total time.
+    void finish(long done, const std::string& extra = {});
 
 private:
     void print(long done, const std::string& extra, bool final);

@@ -93,17 +93,17 @@ time_step)
     expect_absent "$WORK/out"
     ;;
 unwritable)
-    expect_exit 2 "$MCAFRAC" run "$EXAMPLE" --set run.max_displacement=1e-6 -q \
+    expect_exit 2 "$MCAFRAC" run "$EXAMPLE" --set geometry.element_size=2e-3 --set run.max_displacement=1e-6 -q \
         -o /proc/mcafrac_test
     expect_stderr "/proc/mcafrac_test"
     # An existing regular file in place of the directory.
     printf 'x\n' >"$WORK/a_file"
-    expect_exit 2 "$MCAFRAC" run "$EXAMPLE" --set run.max_displacement=1e-6 -q -o "$WORK/a_file"
+    expect_exit 2 "$MCAFRAC" run "$EXAMPLE" --set geometry.element_size=2e-3 --set run.max_displacement=1e-6 -q -o "$WORK/a_file"
     [ "$(cat "$WORK/a_file")" = "x" ] || fail "the file given as output directory was changed"
     ;;
 valid_run)
     OUT="$WORK/run1"
-    expect_exit 0 "$MCAFRAC" run "$EXAMPLE" --set run.max_displacement=1e-6 -q -o "$OUT"
+    expect_exit 0 "$MCAFRAC" run "$EXAMPLE" --set geometry.element_size=2e-3 --set run.max_displacement=1e-6 -q -o "$OUT"
     for f in config.resolved.toml load.csv summary.json broken_pairs.csv elements.pvd; do
         expect_file "$OUT/$f"
     done
@@ -190,7 +190,7 @@ verify_unknown)
     ;;
 progress)
     # stderr is a file, not a terminal: plain lines, no carriage returns or escape sequences.
-    expect_exit 0 "$MCAFRAC" run "$EXAMPLE" --set run.max_displacement=1e-6 -o "$WORK/out"
+    expect_exit 0 "$MCAFRAC" run "$EXAMPLE" --set geometry.element_size=2e-3 --set run.max_displacement=1e-6 -o "$WORK/out"
     grep -qE '^\[ *[0-9]+%\]' "$WORK/err.txt" || fail "no '[ nn%]' progress line on stderr"
     grep -q '\[100%\]' "$WORK/err.txt" || fail "no final [100%] line"
     if grep -q "$(printf '\r')" "$WORK/err.txt"; then
@@ -200,7 +200,7 @@ progress)
         fail "progress output contains an escape sequence"
     fi
     # -q silences it.
-    expect_exit 0 "$MCAFRAC" run "$EXAMPLE" --set run.max_displacement=1e-6 -q -o "$WORK/out"
+    expect_exit 0 "$MCAFRAC" run "$EXAMPLE" --set geometry.element_size=2e-3 --set run.max_displacement=1e-6 -q -o "$WORK/out"
     if grep -q '%\]' "$WORK/err.txt"; then
         fail "-q still prints progress"
     fi
