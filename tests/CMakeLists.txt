@@ -36,3 +36,9 @@ endforeach()
 
 # Fracture: analytic break times, scaled threshold, symmetric pull-off, contact friction.
 mcafrac_test(test_fracture verification/test_fracture.cpp verification mcafrac_app)
+
+# Golden regression: a small punch pull-off up to crack initiation against stored results.
+add_test(NAME regression.golden_small_punch
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/regression/run_golden.sh $<TARGET_FILE:mcafrac>
+          ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/regression_golden)
+set_tests_properties(regression.golden_small_punch PROPERTIES LABELS regression TIMEOUT 120)
