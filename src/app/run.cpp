@@ -138,12 +138,30 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
     Progress progress(ex.total_steps, "steps", opt.progress);
     int status = 0;
     std::string failure, stop_reason = "max_displacement";
+    // Stress profile along the support body's surface row (paper Figs. 4–5).
+    bool profile_written = false;
+    auto write_profile = [&](const std::string& path, double nominal) {
+        std::vector<int> row = lat.groups.at(ex.support_body + ".top");
+        std::sort(row.begin(), row.end(), [&](int a, int b) { return sim.el.x[a] < sim.el.x[b]; });
+        CsvWriter csv(path, {"x_m", "von_mises_Pa", "sigma_xx_Pa", "sigma_yy_Pa", "sigma_xy_Pa",
+                             "sigma_zz_Pa", "nominal_stress_Pa", "broken_pairs"});
+        for (const int e : row) {
+            const Stress st{sim.el.sxx[e], sim.el.syy[e], sim.el.sxy[e], sim.el.szz[e]};
+            csv.row({sim.el.x_ref[e], st.von_mises(), st.xx, st.yy, st.xy, st.zz, nominal,
+                     double(sim.broken_pairs())});
+        }
+    };
     LoadMonitor monitor(cfg.run.detachment_fraction, ex.detachment_hold);
     for (long s = 1; s <= ex.total_steps; ++s) {
         sim.step();
         log_breaks();
         const double force = component(sim.reaction(ex.driven_group), ex.driven);
         monitor.update(sim.time(), force, ex.motion.displacement(sim.time()), sim.broken_pairs());
+        if (!profile_written && cfg.output.profile_stress > 0 &&
+            force / ex.contact_width >= cfg.output.profile_stress) {
+            write_profile((dir / "profile.csv").string(), force / ex.contact_width);
+            profile_written = true;
+        }
         bool last = s == ex.total_steps;
         if (cfg.run.stop_at_detachment && monitor.detached()) {
             last = true;

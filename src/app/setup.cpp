@@ -67,6 +67,7 @@ Experiment build_experiment(const Config& cfg) {
     }
     ex.driven_group = driven_body + ".top";
     ex.support_group = support_body + ".bottom";
+    ex.support_body = support_body;
     // The support element nearest the sample's axis, pinned in x in tension.
     const auto& bottom = lattice.groups.at(ex.support_group);
     const int pin = *std::min_element(bottom.begin(), bottom.end(), [&](int a, int b) {

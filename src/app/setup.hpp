@@ -16,6 +16,7 @@ struct Experiment {
     std::unique_ptr<Simulation> sim;
     std::string driven_group;        ///< e.g. "punch.top": moved at the loading velocity
     std::string support_group;       ///< e.g. "half_space.bottom": held
+    std::string support_body;        ///< e.g. "half_space": the body whose top row is profiled
     Component driven = Component::y; ///< loaded component (y for tension, x for shear)
     Motion motion;                   ///< the driven row's prescribed motion
     double contact_width = 0;        ///< 2a0 (m): nominal stress = force / contact_width

@@ -307,6 +307,7 @@ std::vector<Section> schema(Config& c) {
                      {"load_rows", &o.load_rows, "", ge(1)},
                      {"pairs", &o.pairs},
                      {"progress", &o.progress},
+                     {"profile_stress", &o.profile_stress, "Pa", ge(0)},
                  }});
     return s;
 }

@@ -96,6 +96,9 @@ struct Config {
         int load_rows = 2000; ///< approximate number of rows in load.csv (≥ 1)
         bool pairs = true;    ///< also write the pairs as VTU lines
         bool progress = true; ///< progress display on stderr
+        /// Nominal stress (Pa) at which the stress profile of the support body's surface row is
+        /// written to profile.csv (the first time it is reached); 0 = no profile.
+        double profile_stress = 0.0;
         bool operator==(const Output&) const = default;
     } output;
 
