@@ -50,8 +50,18 @@ add_library(mcafrac_app
 )
 target_link_libraries(mcafrac_app PUBLIC mcafrac_core tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
+# Study library: sweeps of runs, fits, corner exponents, report.
+add_library(mcafrac_study
+  src/study/study.cpp
+  src/study/fit.cpp
+  src/study/corner.cpp
+)
+target_link_libraries(mcafrac_study PUBLIC mcafrac_app)
+
 add_executable(mcafrac app/main.cpp)
-target_link_libraries(mcafrac PRIVATE mcafrac_app CLI11::CLI11)
+target_link_libraries(mcafrac PRIVATE mcafrac_study CLI11::CLI11)
+target_compile_definitions(mcafrac PRIVATE MCAFRAC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 
 if(MCAFRAC_BUILD_TESTS)
   enable_testing()

@@ -2,12 +2,15 @@
 // Exit codes: 0 success, 1 run failure, 2 bad input.
 #include "app/run.hpp"
 #include "io/config.hpp"
+#include "study/corner.hpp"
+#include "study/study.hpp"
 #include "verify/cases.hpp"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -37,6 +40,35 @@ int do_run(const std::string& config_path, const std::vector<std::string>& sets,
         std::fprintf(stderr, "mcafrac: run failed: %s\n", e.what());
         return exit_failure;
     }
+}
+
+int do_study(const std::string& study_path, std::string out_dir, int jobs, bool quiet) {
+    using namespace mcafrac;
+    try {
+        const study::StudySpec spec = study::load_study(study_path);
+        if (out_dir.empty())
+            out_dir = "output/" + std::filesystem::path(study_path).stem().string();
+        study::StudyOptions opt;
+        opt.out_dir = out_dir;
+        opt.jobs = jobs;
+        opt.progress = !quiet;
+        opt.executable = std::filesystem::read_symlink("/proc/self/exe").string();
+        opt.report_script = std::string(MCAFRAC_SOURCE_DIR) + "/scripts/study_report.py";
+        if (const char* s = std::getenv("MCAFRAC_REPORT_SCRIPT"))
+            opt.report_script = s;
+        return study::run_study(spec, opt);
+    } catch (const ConfigError& e) {
+        std::fprintf(stderr, "mcafrac: error: %s\n", e.what());
+        return exit_bad_input;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "mcafrac: study failed: %s\n", e.what());
+        return exit_failure;
+    }
+}
+
+int do_corner(double e, double theta, double nu_p, double nu_h) {
+    std::printf("%s", mcafrac::corner::corner_report(e, theta, nu_p, nu_h).c_str());
+    return 0;
 }
 
 int do_verify(const std::string& json_path, const std::vector<std::string>& only, bool list) {
@@ -124,6 +156,30 @@ int main(int argc, char** argv) {
     verify->add_option("--case", only, "run only this case (repeatable)")->type_name("NAME");
     verify->add_flag("--list", list, "list the cases and exit");
 
+    std::string study_path, study_out;
+    int jobs = 0;
+    bool study_quiet = false;
+    CLI::App* study = app.add_subcommand(
+        "study", "run a size study (strength vs element size, fits, mesh-dependent rerun, report)");
+    study->add_option("study", study_path, "study file (TOML)")->required();
+    study->add_option("-o,--out", study_out, "study directory (default: output/<study name>)");
+    study->add_option("-j,--jobs", jobs, "parallel runs (default: number of cores)")
+        ->check(CLI::NonNegativeNumber);
+    study->add_flag("-q,--quiet", study_quiet, "no progress display");
+
+    double corner_e = 1.0, corner_theta = 90.0, nu_p = 0.3, nu_h = 0.3;
+    CLI::App* corner = app.add_subcommand(
+        "corner", "stress-singularity exponents at the punch corner (Rao Eqs. 10-11, bonded "
+                  "Williams/Bogy corner)");
+    corner->add_option("--e", corner_e, "stiffness ratio E_punch / E_half_space")
+        ->check(CLI::PositiveNumber);
+    corner->add_option("--theta", corner_theta, "punch corner angle in degrees (Rao, Eq. 10)")
+        ->check(CLI::Range(1.0, 179.0));
+    corner->add_option("--nu-punch", nu_p, "Poisson ratio of the punch")
+        ->check(CLI::Range(-0.99, 0.49));
+    corner->add_option("--nu-half-space", nu_h, "Poisson ratio of the half-space")
+        ->check(CLI::Range(-0.99, 0.49));
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -132,5 +188,9 @@ int main(int argc, char** argv) {
     }
     if (*run)
         return do_run(config_path, sets, out_dir, quiet);
+    if (*study)
+        return do_study(study_path, study_out, jobs, study_quiet);
+    if (*corner)
+        return do_corner(corner_e, corner_theta, nu_p, nu_h);
     return do_verify(json_path, only, list);
 }

@@ -17,7 +17,6 @@ mcafrac_test(test_criteria unit/test_criteria.cpp unit mcafrac_core)
 mcafrac_test(test_geometry unit/test_geometry.cpp unit mcafrac_core)
 mcafrac_test(test_pair_law unit/test_pair_law.cpp unit mcafrac_core)
 mcafrac_test(test_simulation unit/test_simulation.cpp unit mcafrac_core)
-
 # Verification against theory (the cases of `mcafrac verify`).
 mcafrac_test(test_verification verification/test_verification.cpp verification mcafrac_app)
 
@@ -42,3 +41,34 @@ add_test(NAME regression.golden_small_punch
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/regression/run_golden.sh $<TARGET_FILE:mcafrac>
           ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/regression_golden)
 set_tests_properties(regression.golden_small_punch PROPERTIES LABELS regression TIMEOUT 120)
+
+# Slow checks of the punch pull-off (label `slow`: not in the default suite; run with
+# `ctest --test-dir build -L slow`).
+foreach(check size_effect loading_rate)
+  add_test(NAME slow.punch_${check}
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/slow/punch_series.py $<TARGET_FILE:mcafrac>
+            ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/slow_${check} ${check})
+  set_tests_properties(slow.punch_${check} PROPERTIES LABELS slow TIMEOUT 3600)
+endforeach()
+
+# Study fits (src/study/fit.cpp): power laws of strength vs size, Eq. 9 profile, deviations.
+mcafrac_test(test_fit unit/test_fit.cpp unit mcafrac_study)
+
+# Study figures (scripts/study_report.py) on the fixture study tests/fixtures/study.
+foreach(report_case full missing_profiles missing_runs bad_column no_inputs not_a_directory)
+  add_test(NAME regression.study_report.${report_case}
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_study_report.sh ${PROJECT_SOURCE_DIR}
+            ${CMAKE_CURRENT_BINARY_DIR}/study_report/${report_case} ${report_case})
+  set_tests_properties(regression.study_report.${report_case} PROPERTIES LABELS regression
+                       TIMEOUT 120)
+endforeach()
+
+# Corner exponents (src/study/corner.cpp): Rao's Eqs. 10-11 (frictionless punch) and the bonded
+# Williams/Bogy punch corner, checked against closed-form limits (docs/corner.md).
+mcafrac_test(test_corner unit/test_corner.cpp unit mcafrac_study)
+
+# `mcafrac study` end to end, with an interrupted and resumed study.
+add_test(NAME regression.study_resume
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_study.sh $<TARGET_FILE:mcafrac>
+          ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/regression_study)
+set_tests_properties(regression.study_resume PROPERTIES LABELS regression TIMEOUT 300)

@@ -169,7 +169,7 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
         }
         if (s % load_every == 0 || last)
             record();
-        if (frame_due(s) || (last && s != ex.total_steps))
+        if (frame_due(s) || (last && s != ex.total_steps && frames > 0))
             snapshot();
         if (s % 100 == 0 || last) {
             const int bad = sim.find_blow_up(speed_limit);
