@@ -22,7 +22,7 @@ constexpr int exit_bad_input = 2;
 constexpr int exit_failure = 1;
 
 int do_run(const std::string& config_path, const std::vector<std::string>& sets,
-           std::string out_dir, bool quiet) {
+           std::string out_dir, bool quiet, bool force) {
     using namespace mcafrac;
     try {
         const Config cfg = load_config(config_path, sets);
@@ -32,6 +32,7 @@ int do_run(const std::string& config_path, const std::vector<std::string>& sets,
         opt.out_dir = out_dir;
         opt.config_name = config_path;
         opt.progress = !quiet && cfg.output.progress;
+        opt.force = force;
         return run_experiment(cfg, opt);
     } catch (const ConfigError& e) {
         std::fprintf(stderr, "mcafrac: error: %s\n", e.what());
@@ -145,6 +146,8 @@ int main(int argc, char** argv) {
         ->type_name("KEY=VALUE");
     run->add_option("-o,--out", out_dir, "output directory (default: output/<config name>)");
     run->add_flag("-q,--quiet", quiet, "no progress display");
+    bool force = false;
+    run->add_flag("--force", force, "run even if the memory estimate exceeds the available memory");
 
     std::string json_path;
     std::vector<std::string> only;
@@ -187,7 +190,7 @@ int main(int argc, char** argv) {
         return code == 0 ? 0 : exit_bad_input;
     }
     if (*run)
-        return do_run(config_path, sets, out_dir, quiet);
+        return do_run(config_path, sets, out_dir, quiet, force);
     if (*study)
         return do_study(study_path, study_out, jobs, study_quiet);
     if (*corner)

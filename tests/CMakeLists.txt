@@ -17,6 +17,7 @@ mcafrac_test(test_criteria unit/test_criteria.cpp unit mcafrac_core)
 mcafrac_test(test_geometry unit/test_geometry.cpp unit mcafrac_core)
 mcafrac_test(test_pair_law unit/test_pair_law.cpp unit mcafrac_core)
 mcafrac_test(test_simulation unit/test_simulation.cpp unit mcafrac_core)
+
 # Verification against theory (the cases of `mcafrac verify`).
 mcafrac_test(test_verification verification/test_verification.cpp verification mcafrac_app)
 
@@ -25,7 +26,7 @@ add_test(NAME regression.vtu_output
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/regression/run_vtu_check.sh $<TARGET_FILE:mcafrac>
           ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/regression_vtu)
 set_tests_properties(regression.vtu_output PROPERTIES LABELS regression TIMEOUT 60)
-foreach(cli_case help no_config unknown_key bad_plane time_step unwritable valid_run
+foreach(cli_case help no_config unknown_key bad_plane time_step unwritable memory valid_run
                  verify_list verify_json verify_unknown progress)
   add_test(NAME regression.cli.${cli_case}
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_cli.sh $<TARGET_FILE:mcafrac>

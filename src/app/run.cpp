@@ -46,7 +46,8 @@ void prepare_directory(const std::string& dir) {
 
 int run_experiment(const Config& cfg_in, const RunOptions& opt) {
     const auto wall0 = std::chrono::steady_clock::now();
-    Experiment ex = build_experiment(cfg_in); // may throw ConfigError: nothing written yet
+    Experiment ex =
+        build_experiment(cfg_in, opt.force); // may throw ConfigError: nothing written yet
     prepare_directory(opt.out_dir);
     Simulation& sim = *ex.sim;
     const fs::path dir(opt.out_dir);

@@ -11,6 +11,7 @@ struct RunOptions {
     std::string out_dir;     ///< output directory (created)
     std::string config_name; ///< shown in logs and summary.json
     bool progress = true;    ///< progress display on stderr
+    bool force = false;      ///< skip the memory estimate check
 };
 
 /// Runs `cfg` to its end. Returns the exit code: 0 on success, 1 on a run failure (numerical

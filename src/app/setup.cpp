@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <limits>
 #include <stdexcept>
+#include <string>
 
 namespace mcafrac {
 
@@ -38,7 +41,43 @@ double loading_velocity(const Config& cfg) {
                                     : cfg.loading.strain_rate * sample_height(cfg);
 }
 
-Experiment build_experiment(const Config& cfg) {
+double estimated_elements(const Config& cfg) {
+    const auto& g = cfg.geometry;
+    const double cell = 0.5 * std::sqrt(3.0) * g.element_size * g.element_size;
+    const double area = g.sample == "punch" ? g.half_space_width * g.half_space_height +
+                                                  g.punch_width * g.punch_height
+                                            : g.width * g.height;
+    return area / cell;
+}
+
+double estimated_memory(const Config& cfg) {
+    return estimated_elements(cfg) * bytes_per_element_estimate;
+}
+
+double available_memory() {
+    std::ifstream in("/proc/meminfo");
+    std::string key;
+    double kb = 0;
+    std::string unit;
+    while (in >> key >> kb >> unit)
+        if (key == "MemAvailable:")
+            return kb * 1024.0;
+    return 0.0;
+}
+
+Experiment build_experiment(const Config& cfg, bool force) {
+    if (!force) {
+        const double need = estimated_memory(cfg), have = available_memory();
+        if (have > 0 && need > 0.9 * have) {
+            char buf[256];
+            std::snprintf(buf, sizeof buf,
+                          "d = %g m gives about %.3g elements, needing about %.1f GiB, more than "
+                          "90 %% of the %.1f GiB available (use a larger element size, or --force)",
+                          cfg.geometry.element_size, estimated_elements(cfg), need / (1u << 30),
+                          have / (1u << 30));
+            throw ConfigError("geometry.element_size", buf);
+        }
+    }
     const auto& g = cfg.geometry;
     const double d = g.element_size;
     Experiment ex;

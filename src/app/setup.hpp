@@ -52,7 +52,18 @@ private:
 /// Builds the experiment. Throws ConfigError (naming the key) for inputs that pass the schema
 /// but not the model: a time step above the stable limit, an element size that leaves a body
 /// empty, … Nothing is written.
-Experiment build_experiment(const Config& cfg);
+/// With `force`, the memory estimate is not checked.
+Experiment build_experiment(const Config& cfg, bool force = false);
+
+/// Elements the sample will hold (from the body areas; within a few rows of the exact count).
+double estimated_elements(const Config& cfg);
+/// Memory a run of `cfg` needs (bytes): estimated_elements × bytes_per_element_estimate.
+double estimated_memory(const Config& cfg);
+/// Upper bound of the memory per element, stores, pairs, lattice and construction temporaries
+/// included (bytes). mcafrac-bench measures the steady value (docs/performance.md).
+inline constexpr double bytes_per_element_estimate = 1536.0;
+/// Memory available to this process (MemAvailable of /proc/meminfo, bytes); 0 if unknown.
+double available_memory();
 
 /// Loading velocity actually used (m/s): loading.velocity, or strain_rate × sample height.
 double loading_velocity(const Config& cfg);

@@ -6,7 +6,7 @@
 # (non-TTY) progress lines.
 #
 # Usage: test_cli.sh MCAFRAC SOURCE_DIR WORK_DIR CASE
-#   CASE: help | no_config | unknown_key | bad_plane | time_step | unwritable | valid_run |
+#   CASE: help | no_config | unknown_key | bad_plane | time_step | unwritable | memory | valid_run |
 #         verify_list | verify_json | verify_unknown | progress
 set -u
 
@@ -187,6 +187,14 @@ EOF
 verify_unknown)
     expect_exit 2 "$MCAFRAC" verify --case nonexistent --json "$WORK/g.json"
     expect_absent "$WORK/g.json"
+    ;;
+memory)
+    # An element size that would need more memory than the machine has: refused before any
+    # allocation (exit 2, key named, nothing written).
+    expect_exit 2 "$MCAFRAC" run "$EXAMPLE" --set geometry.element_size=2e-5 -q -o "$WORK/out"
+    expect_stderr "geometry.element_size"
+    expect_stderr "GiB"
+    expect_absent "$WORK/out"
     ;;
 progress)
     # stderr is a file, not a terminal: plain lines, no carriage returns or escape sequences.
