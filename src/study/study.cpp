@@ -274,6 +274,13 @@ std::vector<std::string> execute(const std::vector<RunSpec>& runs, const StudySp
 const std::map<double, std::pair<double, double>> paper_table1{
     {0.2, {0.30, 0.31}}, {1.0, {0.40, 0.41}}, {10.0, {0.44, 0.47}}};
 
+/// A number for the report: 4 significant digits.
+std::string show(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g", v);
+    return buf;
+}
+
 std::string paper_value(double e, const std::string& mode) {
     for (const auto& [pe, sq] : paper_table1)
         if (std::abs(pe - e) < 1e-9 * pe)
@@ -557,8 +564,8 @@ int run_study(const StudySpec& spec, const StudyOptions& opt) {
         }
         try {
             const fit::ProfileFit f = fit::fit_punch_profile(xs, ps, a);
-            prof_fit_rows += "| " + fmt(r.e) + " | " + fmt(r.d * 1e3) + " | " + fmt(f.lambda) +
-                             " ± " + fmt(f.lambda_stderr) + " | " + std::to_string(f.points) +
+            prof_fit_rows += "| " + show(r.e) + " | " + show(r.d * 1e3) + " | " + show(f.lambda) +
+                             " ± " + show(f.lambda_stderr) + " | " + std::to_string(f.points) +
                              " |\n";
         } catch (const std::exception& ex) {
             prof_fit_rows += "| " + fmt(r.e) + " | " + fmt(r.d * 1e3) +
@@ -602,16 +609,16 @@ int run_study(const StudySpec& spec, const StudyOptions& opt) {
                      "`; base run config: `" + spec.base_config + "`.\n\n";
     md += "Sizes d = ";
     for (double d : spec.element_sizes)
-        md += fmt(d * 1e3) + " ";
+        md += show(d * 1e3) + " ";
     md += "mm; e = E_punch/E_half-space ∈ {";
     for (std::size_t k = 0; k < spec.stiffness_ratios.size(); ++k)
-        md += (k ? ", " : "") + fmt(spec.stiffness_ratios[k]);
+        md += (k ? ", " : "") + show(spec.stiffness_ratios[k]);
     md += "}. Strength = peak nominal stress (force / 2a0).\n\n";
     md += "## Table 1: strength ∝ d^s (tension), d^q (shear), constant threshold\n\n";
     md += "| e | mode | exponent (ours) | ± stderr | points | paper |\n|---|---|---|---|---|---|\n";
     for (const auto& [k, f] : fits)
-        md += "| " + fmt(k.e) + " | " + k.mode + " | " + fmt(f.exponent) + " | " +
-              fmt(f.exponent_stderr) + " | " + std::to_string(f.points) + " | " +
+        md += "| " + show(k.e) + " | " + k.mode + " | " + show(f.exponent) + " | " +
+              show(f.exponent_stderr) + " | " + std::to_string(f.points) + " | " +
               paper_value(k.e, k.mode) + " |\n";
     md += "\n## Stress profile under the punch (Eq. 9, Fig. 5)\n\n";
     if (prof_fit_rows.empty())
@@ -619,7 +626,7 @@ int run_study(const StudySpec& spec, const StudyOptions& opt) {
     else
         md += "Fit of p(x) = C (a² − x²)^(−λ) to the von Mises stress of the half-space surface at "
               "a nominal stress of " +
-              fmt(spec.profile_stress / 1e6) +
+              show(spec.profile_stress / 1e6) +
               " MPa (paper: λ ≈ 0.39).\n\n| e | d (mm) | λ | points |\n|---|---|---|---|\n" +
               prof_fit_rows;
     md += "\n## Corner exponents (Eqs. 10–11)\n\n```\n";
@@ -630,12 +637,12 @@ int run_study(const StudySpec& spec, const StudyOptions& opt) {
     md += "```\n";
     if (spec.mesh_dependent) {
         md += "\n## Mesh-dependent threshold Y(d) = Y0 (d0/d)^λ (Eq. 12, Fig. 6)\n\n";
-        md += "d0 = " + fmt(spec.reference_size * 1e3) + " mm; λ = " +
+        md += "d0 = " + show(spec.reference_size * 1e3) + " mm; λ = " +
               (spec.fitted_exponent ? "the fitted exponent of each series"
-                                    : fmt(spec.size_exponent)) +
+                                    : show(spec.size_exponent)) +
               ".\n\n| e | mode | max |deviation| from the mean |\n|---|---|---|\n";
         for (const auto& [k, w] : worst_dev)
-            md += "| " + fmt(k.e) + " | " + k.mode + " | " + fmt(100 * w) + " % |\n";
+            md += "| " + show(k.e) + " | " + k.mode + " | " + show(100 * w) + " % |\n";
         md += "\nGoal: within ±1 % (the paper reached ±2 %). Per-size values: invariance.csv.\n";
     }
     md += "\n## Figures\n\n";
