@@ -32,10 +32,23 @@ add_library(mcafrac_core
   src/core/model.cpp
   src/core/boundary.cpp
   src/core/phases.cpp
+  src/core/fast_path.cpp
   src/core/simulation.cpp
 )
 target_include_directories(mcafrac_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(mcafrac_core PUBLIC mcafrac_warnings)
+# The time step's fast path (src/core/fast_path.cpp) runs its loops on OpenMP threads; results do
+# not depend on the thread count. Release flags only (-O3): no -march (the CI machine may differ)
+# and no -ffast-math (IEEE semantics keep the two step paths bit-identical and the NaN checks
+# working). -fno-math-errno drops the errno branch around sqrt; it changes no result.
+target_compile_options(mcafrac_core PRIVATE -fno-math-errno)
+option(MCAFRAC_OPENMP "Run the time step on OpenMP threads" ON)
+if(MCAFRAC_OPENMP)
+  find_package(OpenMP REQUIRED COMPONENTS CXX)
+  target_link_libraries(mcafrac_core PUBLIC OpenMP::OpenMP_CXX)
+else()
+  target_compile_options(mcafrac_core PRIVATE -Wno-unknown-pragmas)
+endif()
 
 # Application library: configuration, outputs, the run driver and the verification cases.
 add_library(mcafrac_app
@@ -62,6 +75,12 @@ add_executable(mcafrac app/main.cpp)
 target_link_libraries(mcafrac PRIVATE mcafrac_study CLI11::CLI11)
 target_compile_definitions(mcafrac PRIVATE MCAFRAC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+if(MCAFRAC_BUILD_BENCHMARKS)
+  # Step benchmark (docs/performance.md): build/mcafrac-bench --sizes … --threads … --json FILE.
+  add_executable(mcafrac_bench bench/bench_main.cpp)
+  set_target_properties(mcafrac_bench PROPERTIES OUTPUT_NAME mcafrac-bench)
+  target_link_libraries(mcafrac_bench PRIVATE mcafrac_core)
+endif()
 
 if(MCAFRAC_BUILD_TESTS)
   enable_testing()

@@ -17,6 +17,8 @@ mcafrac_test(test_criteria unit/test_criteria.cpp unit mcafrac_core)
 mcafrac_test(test_geometry unit/test_geometry.cpp unit mcafrac_core)
 mcafrac_test(test_pair_law unit/test_pair_law.cpp unit mcafrac_core)
 mcafrac_test(test_simulation unit/test_simulation.cpp unit mcafrac_core)
+# Fast step path vs the reference loops, and 1 vs 2 OpenMP threads (issue 5).
+mcafrac_test(test_fast_path unit/test_fast_path.cpp unit mcafrac_core)
 
 # Verification against theory (the cases of `mcafrac verify`).
 mcafrac_test(test_verification verification/test_verification.cpp verification mcafrac_app)

@@ -21,7 +21,9 @@ Model Model::make(double d, Plane plane, const std::vector<Material>& materials,
     for (const auto& mat : materials) {
         const MaterialConstants c = derive_constants(mat, plane);
         m.constants.push_back(c);
-        m.law.push_back({m.R / (2.0 * c.G), 2.0 * c.G, c.lambda_eff, c.zz_factor});
+        const double two_g = 2.0 * c.G;
+        m.law.push_back(
+            {m.R / two_g, two_g, c.lambda_eff, c.zz_factor, 1.0 / two_g, c.lambda_eff / two_g});
     }
     return m;
 }

@@ -13,10 +13,14 @@
 
 namespace mcafrac {
 
-/// Face stress increment without many-body terms, Δσ⁰ = Δr/(c_i + c_j) (shared note §5.3).
-/// Used by the mean-stress predictor.
+/// Face stress increment without many-body terms, Δσ⁰ = Δr/(c_i + c_j) (shared note §5.3),
+/// with inv_c = 1/(c_i + c_j) (PairConstants::inv_c). Used by the mean-stress predictor.
+inline double predictor_stress(double dr, double inv_c) {
+    return dr * inv_c;
+}
+/// The same with the compliances: Δr·(1/(c_i + c_j)), bit-identical to the form above.
 inline double predictor_stress(double dr, double ci, double cj) {
-    return dr / (ci + cj);
+    return predictor_stress(dr, 1.0 / (ci + cj));
 }
 
 /// Bonded pair, many-body simply-deformable-element law (paper Eq. 4 potential part; shared
@@ -29,13 +33,18 @@ struct BondedLaw {
 
     /// Δσ = (Δr + c_i a_i + c_j a_j)/(c_i + c_j), Δτ = Δl/(c_i + c_j),
     /// R_i Δε_i = c_i (Δσ − a_i).
-    static BondedLaw evaluate(double dr, double dl, double ci, double cj, double ai, double aj) {
+    /// `inv_c` = 1/(c_i + c_j), as in PairConstants.
+    static BondedLaw evaluate(double dr, double dl, double ci, double cj, double inv_c, double ai,
+                              double aj) {
         BondedLaw out;
-        const double inv = 1.0 / (ci + cj);
-        out.d_sigma = (dr + ci * ai + cj * aj) * inv;
-        out.d_tau = dl * inv;
+        out.d_sigma = (dr + ci * ai + cj * aj) * inv_c;
+        out.d_tau = dl * inv_c;
         out.d_qi = ci * (out.d_sigma - ai);
         return out;
+    }
+    /// The same, computing 1/(c_i + c_j) here.
+    static BondedLaw evaluate(double dr, double dl, double ci, double cj, double ai, double aj) {
+        return evaluate(dr, dl, ci, cj, 1.0 / (ci + cj), ai, aj);
     }
 };
 

@@ -1,6 +1,8 @@
-// The phases of one time step (shared note §12; ARCHITECTURE.md "One time step"). Each phase is
-// one loop over elements or pairs that calls the evaluators of pair_law.hpp. All forces and
-// stresses are per metre of thickness.
+// The reference path of one time step (shared note §12; ARCHITECTURE.md "One time step" and
+// "Performance"). Each phase is one plain loop over elements or pairs that calls the evaluators
+// of pair_law.hpp and step_ops.hpp, scattering pair terms into both elements. The fast path
+// (fast_path.hpp) computes the same results bit for bit. All forces and stresses are per metre
+// of thickness.
 #pragma once
 
 #include "core/criteria.hpp"

@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <stdexcept>
+#include <string_view>
 
 namespace mcafrac {
 
@@ -34,6 +36,45 @@ Simulation::Simulation(Lattice lattice, Model model, double dt)
         pr.eta[p] =
             model_.damping_ratio * model_.critical_viscosity(el.material[i], el.material[j]);
     }
+    StepPath path = StepPath::fast;
+    if (const char* env = std::getenv("MCAFRAC_STEP_PATH"))
+        if (std::string_view(env) == "reference")
+            path = StepPath::reference;
+    set_step_path(path);
+    fast_.build(model_, el, pr);
+}
+
+void Simulation::set_step_path(StepPath path) {
+    path_ = path;
+    for (auto* v : {&pr.r_new, &pr.nx_new, &pr.ny_new}) {
+        if (path == StepPath::reference) {
+            v->resize(pr.m, 0.0);
+        } else {
+            v->clear();
+            v->shrink_to_fit();
+        }
+    }
+}
+
+void Simulation::refresh_constants() {
+    fast_.build(model_, el, pr);
+}
+
+std::size_t Simulation::memory_bytes() const {
+    std::size_t b = fast_.memory_bytes();
+    for (const auto* v :
+         {&el.x,     &el.y,      &el.vx,    &el.vy,        &el.theta,   &el.theta_old,
+          &el.omega, &el.x_ref,  &el.y_ref, &el.mass,      &el.inertia, &el.fx,
+          &el.fy,    &el.torque, &el.dvol,  &el.occupancy, &el.a,       &el.vol,
+          &el.sxx,   &el.syy,    &el.sxy,   &el.szz,       &pr.r,       &pr.nx,
+          &pr.ny,    &pr.qi,     &pr.sigma, &pr.tau,       &pr.sigma_v, &pr.tau_v,
+          &pr.eta,   &pr.dr,     &pr.dl,    &pr.r_new,     &pr.nx_new,  &pr.ny_new})
+        b += v->capacity() * sizeof(double);
+    for (const auto* v : {&el.material, &el.body, &pr.i, &pr.j})
+        b += v->capacity() * sizeof(int);
+    for (const auto* v : {&el.prescribed, &pr.bonded, &pr.interface})
+        b += v->capacity();
+    return b;
 }
 
 void Simulation::add_boundary(const BoundaryCondition& bc) {
@@ -49,19 +90,34 @@ void Simulation::clear_boundaries() {
 }
 
 void Simulation::compute_forces() {
-    timers_.start(Phase::kinematics);
-    pair_kinematics(lattice_.box, el, pr);
-    timers_.start(Phase::mean_stress);
-    mean_stress_predictor(model_, el, pr);
-    timers_.start(Phase::pair_update);
-    pair_update(model_, dt_, el, pr);
-    timers_.start(Phase::tensors);
-    element_tensors(model_, el, pr);
-    timers_.start(Phase::criteria);
     breaks_.clear();
-    evaluate_criteria(fracture_, el, pr, breaks_);
-    timers_.start(Phase::forces);
-    pair_forces(model_, el, pr);
+    if (path_ == StepPath::reference) {
+        timers_.start(Phase::kinematics);
+        pair_kinematics(lattice_.box, el, pr);
+        timers_.start(Phase::mean_stress);
+        mean_stress_predictor(model_, el, pr);
+        timers_.start(Phase::pair_update);
+        pair_update(model_, dt_, el, pr);
+        timers_.start(Phase::tensors);
+        element_tensors(model_, el, pr);
+        timers_.start(Phase::criteria);
+        evaluate_criteria(fracture_, el, pr, breaks_);
+        timers_.start(Phase::forces);
+        pair_forces(model_, el, pr);
+    } else {
+        timers_.start(Phase::kinematics);
+        fast_.kinematics(lattice_.box, model_, el, pr);
+        timers_.start(Phase::mean_stress);
+        fast_.mean_stress(model_, el);
+        timers_.start(Phase::pair_update);
+        fast_.pair_update(model_, dt_, el, pr);
+        // One gather computes the element tensors and the forces: its time is under `forces`.
+        timers_.start(Phase::forces);
+        fast_.tensors_forces(model_, fracture_, el, pr);
+        timers_.start(Phase::criteria);
+        fast_.criteria(fracture_, el, pr, breaks_);
+        timers_.start(Phase::forces);
+    }
     // Breaking takes effect from the next step (shared note §12).
     break_pairs(breaks_, pr);
     broken_total_ += static_cast<long>(breaks_.size());
@@ -76,13 +132,20 @@ void Simulation::initialize() {
 
 void Simulation::step() {
     timers_.start(Phase::kick_drift);
-    half_kick(el, dt_, mass_damping);
-    drift(el, dt_);
+    if (path_ == StepPath::reference) {
+        half_kick(el, dt_, mass_damping);
+        drift(el, dt_);
+    } else {
+        fast_.kick_drift(el, dt_, mass_damping);
+    }
     time_ = static_cast<double>(steps_ + 1) * dt_;
     constraints_.impose_positions(time_, el);
     compute_forces();
     timers_.start(Phase::kick_bc);
-    half_kick(el, dt_, mass_damping);
+    if (path_ == StepPath::reference)
+        half_kick(el, dt_, mass_damping);
+    else
+        fast_.half_kick(el, dt_, mass_damping);
     constraints_.impose_velocities(time_, el);
     timers_.stop();
     ++steps_;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "core/boundary.hpp"
+#include "core/fast_path.hpp"
 #include "core/geometry.hpp"
 #include "core/model.hpp"
 #include "core/phases.hpp"
@@ -18,6 +19,11 @@ namespace mcafrac {
 struct Reaction {
     double fx = 0, fy = 0, torque = 0;
 };
+
+/// Which implementation of the time step runs (ARCHITECTURE.md "Performance"). Both give
+/// bit-identical results; the reference loops (phases.cpp) are the plain statement of the step,
+/// the fast path (fast_path.cpp) is the default.
+enum class StepPath { fast, reference };
 
 class Simulation {
 public:
@@ -46,6 +52,28 @@ public:
     const std::vector<BreakEvent>& last_breaks() const { return breaks_; }
     /// Pairs broken since the start.
     long broken_pairs() const { return broken_total_; }
+
+    /// Selects the step implementation. The default is StepPath::fast, or StepPath::reference
+    /// when the environment variable MCAFRAC_STEP_PATH is "reference". The reference loops' work
+    /// arrays pr.r_new, pr.nx_new, pr.ny_new are allocated only while the reference path is
+    /// selected (the fast path commits r and n in its kinematics loop); pr.dr and pr.dl hold the
+    /// step's increments on both paths.
+    void set_step_path(StepPath path);
+    StepPath step_path() const { return path_; }
+    /// OpenMP threads of the fast path. The default (0) is OMP_NUM_THREADS when that variable is
+    /// set, else 1 thread. Results do not depend on it.
+    void set_threads(int threads) { fast_.set_threads(threads); }
+    int threads() const { return fast_.threads(); }
+    /// The fast path uses its threads only for samples of at least this many elements (default
+    /// FastPath::default_parallel_min_elements); results do not depend on it.
+    void set_parallel_threshold(std::size_t elements) { fast_.set_parallel_min_elements(elements); }
+    std::size_t parallel_threshold() const { return fast_.parallel_min_elements(); }
+    /// Rebuilds the fast path's cached topology and constants. Needed only after changing
+    /// el.mass, el.inertia, el.material or the pair list by hand; the state (positions,
+    /// velocities, angles, stresses, bonded flags, …) is read from the stores at every step.
+    void refresh_constants();
+    /// Bytes held by the stores and the fast path (sum of vector capacities).
+    std::size_t memory_bytes() const;
 
     /// Removes every boundary condition (the prescribed flags are cleared too).
     void clear_boundaries();
@@ -87,6 +115,8 @@ private:
     double time_ = 0;
     long steps_ = 0;
     PhaseTimers timers_;
+    StepPath path_ = StepPath::fast;
+    FastPath fast_;
 };
 
 } // namespace mcafrac

@@ -58,7 +58,9 @@ struct PairStore {
     std::vector<double> eta;             ///< pair viscosity ζ·η_crit (Pa·s)
     // Tentative kinematics of the current step (work arrays).
     std::vector<double> dr, dl; ///< Δr, Δl (m)
-    std::vector<double> r_new;  ///< new distance (m)
+    /// New distance (m) and normal: work arrays of the reference step path only (empty while
+    /// Simulation runs the fast path, which commits r and n directly).
+    std::vector<double> r_new;
     std::vector<double> nx_new, ny_new;
 
     void resize(std::size_t count);

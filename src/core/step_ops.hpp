@@ -1,0 +1,158 @@
+// The arithmetic of one time step, per pair and per element, written once and shared by the two
+// step paths: the reference loops (phases.cpp) and the fast path (fast_path.cpp). Both call these
+// functions with the same inputs and add the per-face terms into the element sums in the same
+// order (ascending pair index), so the two paths do the same floating-point operations and give
+// bit-identical results (ARCHITECTURE.md "Performance").
+//
+// Every division by a quantity that is constant during a run (material constants, Δt, d) is done
+// once, in Model::make / Model::pair_constants or by the caller, and the loops multiply by the
+// reciprocal. The only divisions left in a step are 1/r_new per pair and the free-face
+// correction of elements with missing or open faces.
+#pragma once
+
+#include "core/model.hpp"
+#include "core/pair_law.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace mcafrac::ops {
+
+/// Rotation angle between two unit vectors from s = sin, c = cos (atan2(s, c)). Per-step pair
+/// rotations are tiny (|Δφ| ≲ vΔt/d ≪ 1e-3), so for c > 0 and |s| < 1e-2 (small_angle_ok) the
+/// series asin s = s + s³/6 + 3s⁵/40 + 5s⁷/112 is used (s² + c² = 1 to rounding, so
+/// asin s = atan2(s, c)); its truncation error 35s⁹/1152 is below 3.1e-18·|s|, under double
+/// round-off. Larger angles fall back to atan2. No division.
+inline bool small_angle_ok(double s, double c) {
+    return (c > 0.0) & (std::abs(s) < 1e-2); // no short-circuit: branch-free in vector loops
+}
+inline double small_angle_series(double s) {
+    const double s2 = s * s;
+    return s + s * s2 * (1.0 / 6.0 + s2 * (3.0 / 40.0 + s2 * (5.0 / 112.0)));
+}
+inline double small_angle(double s, double c) {
+    return small_angle_ok(s, c) ? small_angle_series(s) : std::atan2(s, c);
+}
+
+/// Tentative kinematics of one pair in this step (docs/model.md §4).
+struct PairMotion {
+    double dr = 0;    ///< Δr = r_new − r (m)
+    double dl = 0;    ///< Δl = ½(r + r_new)Δφ − (q_i Δθ_i + q_j Δθ_j) (m)
+    double r_new = 0; ///< new centre distance (m)
+    double nx = 0;    ///< new unit normal
+    double ny = 0;
+};
+
+/// (dx, dy) = x_j − x_i now, r_new = √(dx² + dy²) and inv = 1/r_new; r, (nx0, ny0), qi the
+/// committed geometry; dth_k = θ_k − θ_old,k.
+inline PairMotion pair_motion(double dx, double dy, double r_new, double inv, double r, double nx0,
+                              double ny0, double qi, double dth_i, double dth_j) {
+    PairMotion m;
+    m.r_new = r_new;
+    m.nx = dx * inv;
+    m.ny = dy * inv;
+    // Rotation of the pair axis from the old normal to the new one.
+    const double dphi = small_angle(nx0 * m.ny - ny0 * m.nx, nx0 * m.nx + ny0 * m.ny);
+    const double qj = r - qi;
+    m.dr = m.r_new - r;
+    m.dl = 0.5 * (r + m.r_new) * dphi - (qi * dth_i + qj * dth_j);
+    return m;
+}
+/// The same, computing r_new and 1/r_new.
+inline PairMotion pair_motion(double dx, double dy, double r, double nx0, double ny0, double qi,
+                              double dth_i, double dth_j) {
+    const double r_new = std::sqrt(dx * dx + dy * dy);
+    return pair_motion(dx, dy, r_new, 1.0 / r_new, r, nx0, ny0, qi, dth_i, dth_j);
+}
+
+/// Mean-stress predictor, one face (docs/model.md §5.3): the face counts unless it is unbonded
+/// and predicted open, σ* + Δσ⁰ ≥ 0 with Δσ⁰ = Δr/(c_i + c_j).
+inline bool predictor_counts(double dr, double sigma, bool bonded, double inv_c) {
+    return bonded || !(sigma + predictor_stress(dr, inv_c) >= 0.0);
+}
+/// Its term wx = w·X with X = σ − m_old + Δσ⁰, m_old = (c_i λ_i ϑ_i + c_j λ_j ϑ_j)/(c_i + c_j).
+/// Element k adds wx·(1/(2G_k)) to its Θ and w to its occupancy for every face that counts.
+inline double predictor_term(double dr, double sigma, double vol_i, double vol_j, double inv_c,
+                             double cl_i, double cl_j, double w) {
+    const double s0 = predictor_stress(dr, inv_c);
+    const double m_old = (cl_i * vol_i + cl_j * vol_j) * inv_c;
+    return w * (sigma - m_old + s0);
+}
+
+/// Mean-stress predictor, one element: ϑ_new = Θ/(1 + f_free λ/(2G)), f_free = max(0, 2 − o)
+/// (traction-free missing or open faces); Δϑ = ϑ_new − ϑ, a = λ Δϑ, ϑ ← ϑ_new. The division is
+/// skipped when the denominator is exactly 1 (x/1 = x, so the result is the same).
+inline void predictor_element(double theta_sum, double occupancy, const LawConstants& l,
+                              double& vol, double& dvol, double& a) {
+    const double f_free = std::max(0.0, 2.0 - occupancy);
+    const double denom = 1.0 + f_free * l.lambda_over_two_g;
+    const double vol_new = denom == 1.0 ? theta_sum : theta_sum / denom;
+    dvol = vol_new - vol;
+    a = l.lambda_eff * dvol;
+    vol = vol_new;
+}
+
+/// Pair stress update (docs/model.md §5.2, §10) and viscous parts: `bonded` pairs add Δσ, Δτ;
+/// unbonded ones follow the contact law on their virtual state. visc_scale = 1/(Δt d), so that
+/// σ_v = η Δr/(Δt d) and τ_v = η Δl/(Δt d) on active faces. Updates σ, τ, σ_v, τ_v and q_i.
+inline void pair_stress_update(double dr, double dl, double ai, double aj, const PairConstants& k,
+                               double eta, double visc_scale, double friction, bool bonded,
+                               double& sigma, double& tau, double& sigma_v, double& tau_v,
+                               double& qi) {
+    const BondedLaw inc = BondedLaw::evaluate(dr, dl, k.ci, k.cj, k.inv_c, ai, aj);
+    bool active = true;
+    if (bonded) {
+        sigma += inc.d_sigma;
+        tau += inc.d_tau;
+    } else {
+        active = ContactLaw::update(sigma, tau, inc.d_sigma, inc.d_tau, friction);
+    }
+    const double visc = active ? eta * visc_scale : 0.0;
+    sigma_v = visc * dr;
+    tau_v = visc * dl;
+    // A contact never pulls: the viscous part may not turn its compression into tension.
+    if (!bonded)
+        sigma_v = std::min(sigma_v, -sigma);
+    qi += inc.d_qi;
+}
+
+/// True when a face transmits traction: bonded, or unbonded and closed (σ* < 0).
+inline bool face_active(bool bonded, double sigma) {
+    return bonded || sigma < 0.0;
+}
+
+/// One face's term of the element average stress, w[σ n⊗n + τ sym(n⊗t)] with t = (−n_y, n_x);
+/// the same for both elements (n → −n, t → −t).
+struct FaceTensor {
+    double xx = 0, yy = 0, xy = 0;
+};
+inline FaceTensor face_tensor(double sigma, double tau, double nx, double ny, double w) {
+    return {w * (sigma * nx * nx - tau * nx * ny), w * (sigma * ny * ny + tau * nx * ny),
+            w * (sigma * nx * ny + 0.5 * tau * (nx * nx - ny * ny))};
+}
+
+/// One face's force on element i, F = S[(σ+σ_v)n + (τ+τ_v)t] (element j gets −F), and the
+/// tangential force ft = S(τ+τ_v): the torques are q_i ft on i and (r − q_i) ft on j.
+struct FaceForce {
+    double fx = 0, fy = 0, ft = 0;
+};
+inline FaceForce face_force(double sigma, double sigma_v, double tau, double tau_v, double nx,
+                            double ny, double S) {
+    const double fn = S * (sigma + sigma_v);
+    const double ft = S * (tau + tau_v);
+    return {fn * nx - ft * ny, fn * ny + ft * nx, ft};
+}
+
+/// q = σ_eq² of a 3D-completed tensor, ½[(xx−yy)² + (yy−zz)² + (zz−xx)² + 6xy²], the radicand
+/// of Stress::von_mises. A positive semi-definite quadratic form, so q(½(A + B)) ≤ ½(q(A) + q(B)).
+inline double von_mises_sq(double xx, double yy, double xy, double zz) {
+    const double a = xx - yy, b = yy - zz, c = zz - xx;
+    return 0.5 * (a * a + b * b + c * c + 6.0 * xy * xy);
+}
+
+/// Half kick of one velocity component: v ← keep·v + h·f·(1/m).
+inline double kick(double v, double f, double inv_m, double h, double keep) {
+    return keep * v + h * f * inv_m;
+}
+
+} // namespace mcafrac::ops

@@ -1,0 +1,257 @@
+// Tests of the fast step path (src/core/fast_path.cpp) against the reference loops
+// (src/core/phases.cpp), and of its independence of the number of OpenMP threads.
+//
+// The fast path gathers each element's sums over its incident pairs in ascending pair order,
+// which is the order in which the reference loops scatter them, and both paths call the same
+// arithmetic (step_ops.hpp): the sums are not reordered, so the two paths are expected to be
+// bit-identical. The agreement test asserts the bound (1e-12 relative to the largest
+// value of each field) and the bit-identity test the stronger property; if a future change
+// reorders a sum on purpose, the first must still hold and the second must be revisited.
+#include "core/simulation.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace mcafrac {
+namespace {
+
+const Material steel{"steel", 200e9, 0.3, 7800.0};
+const Material stiff{"stiff", 400e9, 0.25, 7800.0};
+
+/// A small punch sample (paper Fig. 1, two materials) pulled off with a low von Mises threshold,
+/// so that bonds break and unbonded faces open and close during the run.
+Simulation punch(double d, double width, double height, StepPath path) {
+    Lattice lat = build_lattice(punch_sample(d, width, height, 0.4 * width, 0.3 * height));
+    lat.groups["pin"] = {lat.groups.at("half_space.bottom").front()};
+    Model model = Model::make(d, Plane::strain, {steel, stiff}, 0.1, 0.3);
+    const double dt = 0.8 * model.critical_time_step();
+    Simulation sim(std::move(lat), std::move(model), dt);
+    sim.set_step_path(path);
+    FractureRule rule;
+    rule.params.kind = CriterionKind::von_mises;
+    rule.params.tensile_strength = 250e6;
+    sim.set_fracture(rule);
+    sim.add_boundary({"punch.top", Component::y, {2.0, 200 * dt}});
+    sim.add_boundary({"punch.top", Component::theta, {}});
+    sim.add_boundary({"half_space.bottom", Component::y, {}});
+    sim.add_boundary({"pin", Component::x, {}});
+    return sim;
+}
+
+/// A periodic box with a smooth initial velocity field (no boundaries, no fracture).
+Simulation periodic_box(StepPath path) {
+    const double d = 1e-3;
+    Lattice lat = build_lattice(periodic_block(d, 12, 10, true, true));
+    Model model = Model::make(d, Plane::stress, {steel}, 0.05, 0.3);
+    Simulation sim(std::move(lat), std::move(model), 0.8 * model.critical_time_step());
+    sim.set_step_path(path);
+    for (std::size_t e = 0; e < sim.el.n; ++e) {
+        const double X = sim.el.x_ref[e] / (12 * d), Y = sim.el.y_ref[e] / (10 * 0.866e-3);
+        sim.el.vx[e] = 0.5 * std::sin(2 * M_PI * Y);
+        sim.el.vy[e] = 0.3 * std::cos(2 * M_PI * X);
+        sim.el.omega[e] = 20.0 * std::sin(2 * M_PI * (X + Y));
+    }
+    return sim;
+}
+
+void run(Simulation& sim, int steps) {
+    sim.initialize();
+    for (int s = 0; s < steps; ++s)
+        sim.step();
+}
+
+/// The fields compared between two runs.
+std::vector<std::pair<std::string, const std::vector<double>*>> fields(const Simulation& s) {
+    return {{"x", &s.el.x},
+            {"y", &s.el.y},
+            {"theta", &s.el.theta},
+            {"vx", &s.el.vx},
+            {"vy", &s.el.vy},
+            {"omega", &s.el.omega},
+            {"fx", &s.el.fx},
+            {"torque", &s.el.torque},
+            {"sxx", &s.el.sxx},
+            {"vol", &s.el.vol},
+            {"sigma", &s.pr.sigma},
+            {"tau", &s.pr.tau},
+            {"sigma_v", &s.pr.sigma_v},
+            {"qi", &s.pr.qi},
+            {"r", &s.pr.r}};
+}
+
+/// max |a − b| / max |b| over one field.
+double relative_difference(const std::vector<double>& a, const std::vector<double>& b) {
+    double diff = 0, scale = 0;
+    for (std::size_t k = 0; k < a.size(); ++k) {
+        diff = std::max(diff, std::abs(a[k] - b[k]));
+        scale = std::max(scale, std::abs(b[k]));
+    }
+    return scale > 0 ? diff / scale : diff;
+}
+
+std::size_t differing_bits(const std::vector<double>& a, const std::vector<double>& b) {
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < a.size(); ++k)
+        n += std::bit_cast<std::uint64_t>(a[k]) != std::bit_cast<std::uint64_t>(b[k]);
+    return n;
+}
+
+void expect_agree(const Simulation& fast, const Simulation& ref) {
+    ASSERT_EQ(fast.el.n, ref.el.n);
+    ASSERT_EQ(fast.pr.m, ref.pr.m);
+    EXPECT_EQ(fast.broken_pairs(), ref.broken_pairs());
+    EXPECT_EQ(fast.pr.bonded, ref.pr.bonded);
+    const auto ff = fields(fast), fr = fields(ref);
+    for (std::size_t f = 0; f < ff.size(); ++f)
+        EXPECT_LE(relative_difference(*ff[f].second, *fr[f].second), 1e-12) << ff[f].first;
+}
+
+void expect_bit_identical(const Simulation& a, const Simulation& b) {
+    ASSERT_EQ(a.el.n, b.el.n);
+    EXPECT_EQ(a.broken_pairs(), b.broken_pairs());
+    EXPECT_EQ(a.pr.bonded, b.pr.bonded);
+    const auto fa = fields(a), fb = fields(b);
+    for (std::size_t f = 0; f < fa.size(); ++f)
+        EXPECT_EQ(differing_bits(*fa[f].second, *fb[f].second), 0u) << fa[f].first;
+    EXPECT_EQ(differing_bits(a.el.occupancy, b.el.occupancy), 0u);
+    EXPECT_EQ(differing_bits(a.el.szz, b.el.szz), 0u);
+}
+
+TEST(FastPath, IsTheDefault) {
+    const Simulation sim = periodic_box(StepPath::fast);
+    EXPECT_EQ(sim.step_path(), StepPath::fast);
+    EXPECT_GT(sim.memory_bytes(), sim.el.n * 22 * sizeof(double));
+}
+
+class PunchRun : public ::testing::Test {
+protected:
+    // d = 1 mm, a 30 × 15 mm half-space: 450 + 59 elements, 3000 steps with about 20 breaks.
+    static void SetUpTestSuite() {
+        fast_ = new Simulation(punch(1e-3, 30e-3, 15e-3, StepPath::fast));
+        ref_ = new Simulation(punch(1e-3, 30e-3, 15e-3, StepPath::reference));
+        run(*fast_, 3000);
+        run(*ref_, 3000);
+    }
+    static void TearDownTestSuite() {
+        delete fast_;
+        delete ref_;
+    }
+    static Simulation* fast_;
+    static Simulation* ref_;
+};
+Simulation* PunchRun::fast_ = nullptr;
+Simulation* PunchRun::ref_ = nullptr;
+
+TEST_F(PunchRun, BondsBreakAndContactsForm) {
+    EXPECT_GT(ref_->broken_pairs(), 5);
+    EXPECT_LT(ref_->broken_pairs(), static_cast<long>(ref_->pr.m) / 2);
+    EXPECT_EQ(ref_->steps(), 3000);
+}
+
+TEST_F(PunchRun, FastAgreesWithReference) {
+    expect_agree(*fast_, *ref_);
+}
+
+TEST_F(PunchRun, FastIsBitIdenticalToReference) {
+    expect_bit_identical(*fast_, *ref_);
+}
+
+/// The other criteria and options take the fast path's exact branch (no bound).
+struct CriterionCase {
+    const char* name;
+    CriterionKind kind;
+    double tensile, compressive;
+    bool interface_only, face_tensor;
+};
+
+class Criteria : public ::testing::TestWithParam<CriterionCase> {};
+
+TEST_P(Criteria, FastIsBitIdenticalToReference) {
+    const CriterionCase& c = GetParam();
+    std::vector<Simulation> runs;
+    for (const StepPath path : {StepPath::fast, StepPath::reference}) {
+        Simulation sim = punch(1e-3, 30e-3, 15e-3, path);
+        FractureRule rule;
+        rule.params.kind = c.kind;
+        rule.params.tensile_strength = c.tensile;
+        rule.params.compressive_strength = c.compressive;
+        rule.interface_only = c.interface_only;
+        rule.face_tensor = c.face_tensor;
+        sim.set_fracture(rule);
+        run(sim, 1500);
+        runs.push_back(std::move(sim));
+    }
+    EXPECT_GT(runs[1].broken_pairs(), 0) << c.name;
+    expect_bit_identical(runs[0], runs[1]);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    FastPath, Criteria,
+    ::testing::Values(
+        CriterionCase{"von_mises_face", CriterionKind::von_mises, 250e6, 0, false, true},
+        CriterionCase{"von_mises_interface", CriterionKind::von_mises, 100e6, 0, true, false},
+        CriterionCase{"max_normal", CriterionKind::max_normal, 150e6, 0, false, false},
+        CriterionCase{"drucker_prager", CriterionKind::drucker_prager, 150e6, 600e6, false, false},
+        CriterionCase{"mohr_coulomb", CriterionKind::mohr_coulomb, 150e6, 600e6, true, true}),
+    [](const ::testing::TestParamInfo<CriterionCase>& i) { return std::string(i.param.name); });
+
+TEST(FastPath, PeriodicBoxBitIdenticalToReference) {
+    Simulation fast = periodic_box(StepPath::fast);
+    Simulation ref = periodic_box(StepPath::reference);
+    run(fast, 400);
+    run(ref, 400);
+    expect_agree(fast, ref);
+    expect_bit_identical(fast, ref);
+}
+
+TEST(FastPath, SwitchingPathsMidRunChangesNothing) {
+    Simulation a = periodic_box(StepPath::fast);
+    Simulation b = periodic_box(StepPath::fast);
+    run(a, 100);
+    run(b, 50);
+    b.set_step_path(StepPath::reference);
+    for (int s = 0; s < 25; ++s)
+        b.step();
+    b.set_step_path(StepPath::fast);
+    for (int s = 0; s < 25; ++s)
+        b.step();
+    expect_bit_identical(a, b);
+}
+
+#ifdef _OPENMP
+TEST(FastPath, OneThreadByDefault) {
+    // Unless OMP_NUM_THREADS asks for more (several processes often share the cores).
+    const Simulation sim = periodic_box(StepPath::fast);
+    EXPECT_EQ(sim.threads(), std::getenv("OMP_NUM_THREADS") ? omp_get_max_threads() : 1);
+}
+
+TEST(FastPath, OneAndTwoThreadsBitIdentical) {
+    // The small punch with the threading threshold lowered to 0, so that every loop runs on the
+    // threads; 400 steps take it past the first breaks.
+    std::vector<Simulation> runs;
+    for (const int threads : {1, 2}) {
+        Simulation sim = punch(1e-3, 30e-3, 15e-3, StepPath::fast);
+        sim.set_threads(threads);
+        sim.set_parallel_threshold(0);
+        ASSERT_EQ(sim.threads(), threads);
+        run(sim, 400);
+        runs.push_back(std::move(sim));
+    }
+    EXPECT_GT(runs[0].broken_pairs(), 0);
+    expect_bit_identical(runs[0], runs[1]);
+}
+#endif
+
+} // namespace
+} // namespace mcafrac
