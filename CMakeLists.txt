@@ -20,7 +20,8 @@ find_package(nlohmann_json REQUIRED)
 add_library(mcafrac_warnings INTERFACE)
 target_compile_options(mcafrac_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow)
 if(MCAFRAC_SANITIZE)
-  target_compile_options(mcafrac_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_compile_options(mcafrac_warnings INTERFACE -fsanitize=address,undefined
+                         -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   target_link_options(mcafrac_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 
