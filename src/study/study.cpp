@@ -379,17 +379,20 @@ StudySpec load_study(const std::string& path) {
             }
         }
     }
-    // Every run's configuration must be valid before anything starts.
+    // Every run's configuration must be valid before anything starts: the same overrides as the
+    // runs get (mode, size, punch modulus e·E_h).
+    const Config base_cfg = load_config(spec.base_config, spec.overrides);
+    if (base_cfg.geometry.sample != "punch")
+        throw ConfigError("study.base", "the base config must use sample = \"punch\"");
+    const double E_h = base_cfg.materials.at("half_space").youngs_modulus;
     for (const auto& mode : spec.modes)
         for (double e : spec.stiffness_ratios)
             for (double d : spec.element_sizes) {
                 std::vector<std::string> sets = spec.overrides;
                 sets.push_back("loading.mode=\"" + mode + "\"");
                 sets.push_back("geometry.element_size=" + fmt(d));
-                const Config c = load_config(spec.base_config, sets);
-                if (c.geometry.sample != "punch")
-                    throw ConfigError("study.base", "the base config must use sample = \"punch\"");
-                (void)e;
+                sets.push_back("materials.punch.youngs_modulus=" + fmt(e * E_h));
+                load_config(spec.base_config, sets);
             }
     return spec;
 }
