@@ -56,9 +56,12 @@ add_library(mcafrac_app
   src/io/config.cpp
   src/io/vtu.cpp
   src/io/output.cpp
+  src/io/file.cpp
+  src/io/checkpoint.cpp
   src/io/progress.cpp
   src/app/setup.cpp
   src/app/run.cpp
+  src/app/signals.cpp
   src/verify/cases.cpp
   src/verify/patch.cpp
 )

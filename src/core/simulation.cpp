@@ -77,6 +77,15 @@ std::size_t Simulation::memory_bytes() const {
     return b;
 }
 
+void Simulation::restore(double time, long steps, long broken_total, const PhaseTimers& timers) {
+    time_ = time;
+    steps_ = steps;
+    broken_total_ = broken_total;
+    timers_ = timers;
+    breaks_.clear();
+    refresh_constants();
+}
+
 void Simulation::add_boundary(const BoundaryCondition& bc) {
     auto it = lattice_.groups.find(bc.group);
     if (it == lattice_.groups.end())

@@ -99,6 +99,11 @@ public:
     long steps() const { return steps_; }
     const PhaseTimers& timers() const { return timers_; }
 
+    /// Restores the step counter, the time (s), the broken-pair total and the phase timers of a
+    /// checkpoint (src/io/checkpoint.hpp). The stores' state arrays are restored by the caller
+    /// (they are public); this then rebuilds the fast path's cached constants.
+    void restore(double time, long steps, long broken_total, const PhaseTimers& timers);
+
     ElementStore el;
     PairStore pr;
     /// Absolute-velocity damping (1/s) for static relaxation only (0 in loading runs).

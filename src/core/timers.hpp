@@ -35,6 +35,8 @@ public:
     }
     void stop() { stop_at(clock::now()); }
     double seconds(Phase p) const { return total_[static_cast<int>(p)]; }
+    /// Sets the accumulated time of `p` (s), e.g. from a checkpoint.
+    void set_seconds(Phase p, double s) { total_[static_cast<int>(p)] = s; }
     double total() const {
         double s = 0;
         for (double t : total_)

@@ -1,9 +1,11 @@
 #include "io/output.hpp"
 
+#include "io/file.hpp"
+
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <stdexcept>
 
 namespace mcafrac {
@@ -70,29 +72,46 @@ VtuGrid pair_grid(const Simulation& sim) {
 }
 
 void write_text_atomic(const std::string& path, const std::string& text) {
-    const std::string tmp = path + ".tmp";
-    {
-        std::ofstream out(tmp, std::ios::trunc);
-        out << text;
-        out.flush();
-        if (!out)
-            throw std::runtime_error("cannot write " + path);
-    }
-    std::error_code ec;
-    std::filesystem::rename(tmp, path, ec);
-    if (ec)
-        throw std::runtime_error("cannot write " + path + ": " + ec.message());
+    write_file_atomic(path, text);
 }
 
 CsvWriter::CsvWriter(const std::string& path, const std::vector<std::string>& columns)
-    : columns_(columns.size()) {
+    : path_(path), columns_(columns.size()) {
     file_ = std::fopen(path.c_str(), "w");
     if (!file_)
         throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
     for (std::size_t c = 0; c < columns.size(); ++c)
-        std::fprintf(file_, "%s%s", c ? "," : "", columns[c].c_str());
-    std::fprintf(file_, "\n");
+        count(std::fprintf(file_, "%s%s", c ? "," : "", columns[c].c_str()));
+    count(std::fprintf(file_, "\n"));
     std::fflush(file_);
+}
+
+CsvWriter::CsvWriter(const std::string& path, std::size_t columns, std::uint64_t bytes,
+                     std::uint64_t rows)
+    : path_(path), columns_(columns), bytes_(bytes), rows_(rows) {
+    std::string kept;
+    try {
+        kept = read_file(path);
+    } catch (const std::runtime_error& e) {
+        throw std::runtime_error(std::string(e.what()) + " (needed to resume the run)");
+    }
+    if (kept.size() < bytes)
+        throw std::runtime_error(path + ": has " + std::to_string(kept.size()) +
+                                 " bytes, fewer than the " + std::to_string(bytes) +
+                                 " the checkpoint recorded");
+    kept.resize(bytes);
+    const auto lines = static_cast<std::uint64_t>(std::count(kept.begin(), kept.end(), '\n'));
+    if (kept.empty() || kept.back() != '\n' || lines != rows + 1)
+        throw std::runtime_error(path + ": its first " + std::to_string(bytes) +
+                                 " bytes do not hold the header and the " + std::to_string(rows) +
+                                 " rows the checkpoint recorded");
+    std::error_code ec;
+    std::filesystem::resize_file(path, bytes, ec);
+    if (ec)
+        throw std::runtime_error("cannot write " + path + ": " + ec.message());
+    file_ = std::fopen(path.c_str(), "a");
+    if (!file_)
+        throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
 }
 
 CsvWriter::~CsvWriter() {
@@ -100,15 +119,27 @@ CsvWriter::~CsvWriter() {
         std::fclose(file_);
 }
 
+void CsvWriter::count(int printed) {
+    if (printed < 0)
+        throw std::runtime_error("cannot write " + path_ + ": " + std::strerror(errno));
+    bytes_ += static_cast<std::uint64_t>(printed);
+}
+
+void CsvWriter::sync() {
+    sync_file(file_, path_);
+}
+
 void CsvWriter::line(const std::string& text) {
-    std::fprintf(file_, "%s\n", text.c_str());
+    count(std::fprintf(file_, "%s\n", text.c_str()));
+    ++rows_;
     std::fflush(file_);
 }
 
 void CsvWriter::row(const std::vector<double>& values) {
     for (std::size_t c = 0; c < values.size() && c < columns_; ++c)
-        std::fprintf(file_, "%s%.10g", c ? "," : "", values[c] + 0.0); // + 0.0: no "-0"
-    std::fprintf(file_, "\n");
+        count(std::fprintf(file_, "%s%.10g", c ? "," : "", values[c] + 0.0)); // + 0.0: no "-0"
+    count(std::fprintf(file_, "\n"));
+    ++rows_;
     std::fflush(file_);
 }
 

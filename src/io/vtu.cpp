@@ -115,6 +115,15 @@ void write_vtu(const std::string& path, const VtuGrid& grid) {
 
 void PvdSeries::add(double time, const std::string& file) {
     entries_.emplace_back(time, file);
+    write();
+}
+
+void PvdSeries::restore(std::vector<std::pair<double, std::string>> entries) {
+    entries_ = std::move(entries);
+    write();
+}
+
+void PvdSeries::write() const {
     const std::string tmp = path_ + ".tmp";
     {
         std::ofstream out(tmp, std::ios::trunc);

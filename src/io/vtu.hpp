@@ -37,8 +37,13 @@ public:
     explicit PvdSeries(std::string path) : path_(std::move(path)) {}
     /// Appends (time, file) where `file` is relative to the .pvd's directory.
     void add(double time, const std::string& file);
+    /// The (time, file) entries so far.
+    const std::vector<std::pair<double, std::string>>& entries() const { return entries_; }
+    /// Replaces the entries (a resumed run) and rewrites the file.
+    void restore(std::vector<std::pair<double, std::string>> entries);
 
 private:
+    void write() const;
     std::string path_;
     std::vector<std::pair<double, std::string>> entries_;
 };
