@@ -1,6 +1,7 @@
 // mcafrac command-line interface: `mcafrac run`, `mcafrac verify`.
 // Exit codes: 0 success, 1 run failure, 2 bad input.
 #include "app/run.hpp"
+#include "io/checkpoint.hpp"
 #include "io/config.hpp"
 #include "study/corner.hpp"
 #include "study/study.hpp"
@@ -22,9 +23,22 @@ constexpr int exit_bad_input = 2;
 constexpr int exit_failure = 1;
 
 int do_run(const std::string& config_path, const std::vector<std::string>& sets,
-           std::string out_dir, bool quiet, bool force) {
+           std::string out_dir, bool quiet, bool force, const std::string& resume_dir) {
     using namespace mcafrac;
     try {
+        if (!resume_dir.empty()) {
+            // The configuration comes from the checkpoint (and must match the directory's).
+            if (!config_path.empty() || !sets.empty() || !out_dir.empty())
+                throw ConfigError("--resume", "takes the configuration and the output directory "
+                                              "from the run directory; do not also give a "
+                                              "config file, --set or -o");
+            RunOptions opt;
+            opt.progress = !quiet;
+            opt.force = force;
+            return resume_experiment(resume_dir, opt);
+        }
+        if (config_path.empty())
+            throw ConfigError("run", "a configuration file (or --resume DIR) is required");
         const Config cfg = load_config(config_path, sets);
         if (out_dir.empty())
             out_dir = "output/" + std::filesystem::path(config_path).stem().string();
@@ -35,6 +49,9 @@ int do_run(const std::string& config_path, const std::vector<std::string>& sets,
         opt.force = force;
         return run_experiment(cfg, opt);
     } catch (const ConfigError& e) {
+        std::fprintf(stderr, "mcafrac: error: %s\n", e.what());
+        return exit_bad_input;
+    } catch (const CheckpointError& e) {
         std::fprintf(stderr, "mcafrac: error: %s\n", e.what());
         return exit_bad_input;
     } catch (const std::exception& e) {
@@ -141,13 +158,18 @@ int main(int argc, char** argv) {
     std::vector<std::string> sets;
     bool quiet = false;
     CLI::App* run = app.add_subcommand("run", "run a simulation described by a TOML config");
-    run->add_option("config", config_path, "configuration file (TOML)")->required();
+    run->add_option("config", config_path, "configuration file (TOML)");
     run->add_option("--set", sets, "override a config key: --set geometry.element_size=1e-3")
         ->type_name("KEY=VALUE");
     run->add_option("-o,--out", out_dir, "output directory (default: output/<config name>)");
     run->add_flag("-q,--quiet", quiet, "no progress display");
     bool force = false;
     run->add_flag("--force", force, "run even if the memory estimate exceeds the available memory");
+    std::string resume_dir;
+    run->add_option("--resume", resume_dir,
+                    "continue the interrupted run in DIR from its checkpoint (bit-identical "
+                    "results)")
+        ->type_name("DIR");
 
     std::string json_path;
     std::vector<std::string> only;
@@ -190,7 +212,7 @@ int main(int argc, char** argv) {
         return code == 0 ? 0 : exit_bad_input;
     }
     if (*run)
-        return do_run(config_path, sets, out_dir, quiet, force);
+        return do_run(config_path, sets, out_dir, quiet, force, resume_dir);
     if (*study)
         return do_study(study_path, study_out, jobs, study_quiet);
     if (*corner)

@@ -75,3 +75,14 @@ add_test(NAME regression.study_resume
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_study.sh $<TARGET_FILE:mcafrac>
           ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/regression_study)
 set_tests_properties(regression.study_resume PROPERTIES LABELS regression TIMEOUT 300)
+
+# Checkpoint/resume (issue 6): SIGKILL at seeded random points and resume, SIGTERM/SIGINT, and
+# the malformed-checkpoint catalogue; all bit-for-bit against an uninterrupted run.
+foreach(checkpoint_case kill sigterm bad)
+  add_test(NAME regression.checkpoint.${checkpoint_case}
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_checkpoint.py
+            $<TARGET_FILE:mcafrac> ${PROJECT_SOURCE_DIR}
+            ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/${checkpoint_case} ${checkpoint_case})
+  set_tests_properties(regression.checkpoint.${checkpoint_case} PROPERTIES LABELS regression
+                       TIMEOUT 240)
+endforeach()

@@ -1,6 +1,9 @@
 #include "app/run.hpp"
 
 #include "app/setup.hpp"
+#include "app/signals.hpp"
+#include "io/checkpoint.hpp"
+#include "io/file.hpp"
 #include "io/output.hpp"
 #include "io/progress.hpp"
 
@@ -13,6 +16,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <memory>
 
 namespace fs = std::filesystem;
 
@@ -24,55 +28,105 @@ double component(const Reaction& r, Component c) {
     return c == Component::x ? r.fx : (c == Component::y ? r.fy : r.torque);
 }
 
+/// Throws ConfigError(option, …) unless a file can be created in `dir`.
+void check_writable(const std::string& dir, const std::string& option) {
+    std::error_code ec;
+    const std::string probe = dir + "/.mcafrac-write-test";
+    if (std::FILE* f = std::fopen(probe.c_str(), "w"))
+        std::fclose(f), fs::remove(probe, ec);
+    else
+        throw ConfigError(option, "output directory '" + dir + "' is not writable");
+}
+
 /// Creates `dir` and removes the outputs of an earlier run in it.
 void prepare_directory(const std::string& dir) {
     std::error_code ec;
     fs::create_directories(dir, ec);
     if (ec || !fs::is_directory(dir))
         throw ConfigError("--out", "cannot create output directory '" + dir + "': " + ec.message());
-    const std::string probe = dir + "/.mcafrac-write-test";
-    if (std::FILE* f = std::fopen(probe.c_str(), "w"))
-        std::fclose(f), fs::remove(probe, ec);
-    else
-        throw ConfigError("--out", "output directory '" + dir + "' is not writable");
+    check_writable(dir, "--out");
     for (const char* name :
-         {"load.csv", "summary.json", "config.resolved.toml", "elements.pvd", "pairs.pvd"})
+         {"load.csv", "summary.json", "config.resolved.toml", "elements.pvd", "pairs.pvd",
+          "broken_pairs.csv", "profile.csv", checkpoint_file, checkpoint_previous_file})
         fs::remove(fs::path(dir) / name, ec);
     fs::remove_all(fs::path(dir) / "vtu", ec);
     fs::create_directories(fs::path(dir) / "vtu", ec);
 }
 
-} // namespace
+/// The state arrays of a checkpoint must come with the constants that the configuration
+/// builds: same counts, topology, masses, materials, bodies, constraints, reference positions.
+void check_constants(const Checkpoint& ck, const Simulation& sim, const std::string& name) {
+    const ElementStore &a = ck.el, &b = sim.el;
+    const PairStore &p = ck.pr, &q = sim.pr;
+    const bool same = a.n == b.n && p.m == q.m && a.mass == b.mass && a.inertia == b.inertia &&
+                      a.material == b.material && a.body == b.body &&
+                      a.prescribed == b.prescribed && a.x_ref == b.x_ref && a.y_ref == b.y_ref &&
+                      p.i == q.i && p.j == q.j && p.interface == q.interface && p.eta == q.eta;
+    if (!same)
+        throw CheckpointError(name + ": its elements and pairs (" + std::to_string(a.n) + ", " +
+                              std::to_string(p.m) +
+                              ") do not match the sample its configuration "
+                              "builds (" +
+                              std::to_string(b.n) + ", " + std::to_string(q.m) + ")");
+}
 
-int run_experiment(const Config& cfg_in, const RunOptions& opt) {
+/// Runs `cfg_in` from the start, or from checkpoint `ck` (then cfg_in is the checkpoint's
+/// resolved configuration and the outputs in opt.out_dir are continued).
+int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
     const auto wall0 = std::chrono::steady_clock::now();
+    StopSignals signals; // a signal during the set-up stops the run after its first step
     Experiment ex =
         build_experiment(cfg_in, opt.force); // may throw ConfigError: nothing written yet
-    prepare_directory(opt.out_dir);
     Simulation& sim = *ex.sim;
     const fs::path dir(opt.out_dir);
+    const std::string ck_name = (dir / checkpoint_file).string();
 
     // The resolved configuration holds the values actually used, so that re-running it
     // reproduces this run exactly.
     Config cfg = cfg_in;
     cfg.loading.velocity = ex.motion.velocity;
     cfg.loading.ramp_time = ex.motion.ramp_time;
-    write_text_atomic((dir / "config.resolved.toml").string(), to_toml(cfg));
+    const std::string resolved = to_toml(cfg);
+    if (ck) {
+        if (resolved != ck->config_text)
+            throw CheckpointError(ck_name + ": its configuration does not resolve to itself in "
+                                            "this build (written by another version?)");
+        check_constants(*ck, sim, ck_name);
+    } else {
+        prepare_directory(opt.out_dir);
+        write_text_atomic((dir / "config.resolved.toml").string(), resolved);
+    }
 
     const Lattice& lat = sim.lattice();
-    std::fprintf(stderr, "mcafrac: %s: %zu elements (", opt.config_name.c_str(), sim.el.n);
-    for (std::size_t b = 0; b < lat.body_names.size(); ++b)
-        std::fprintf(stderr, "%s%s %zu in %d rows", b ? ", " : "", lat.body_names[b].c_str(),
-                     lat.count_in_body(int(b)), lat.rows_in_body(int(b)));
-    std::fprintf(stderr, "), %zu pairs, dt = %.4g s (%.2f of critical), %ld steps\n", sim.pr.m,
-                 sim.time_step(), sim.time_step() / ex.critical_time_step, ex.total_steps);
-
     const long load_every = std::max(1L, ex.total_steps / std::max(1, cfg.output.load_rows));
     const int frames = cfg.output.snapshots;
-    CsvWriter load((dir / "load.csv").string(),
-                   {"step", "time_s", "displacement_m", "force_N_per_m", "nominal_stress_Pa",
-                    "support_force_N_per_m", "kinetic_energy_J_per_m", "elastic_energy_J_per_m",
-                    "broken_pairs"});
+    const std::vector<std::string> load_columns = {"step",
+                                                   "time_s",
+                                                   "displacement_m",
+                                                   "force_N_per_m",
+                                                   "nominal_stress_Pa",
+                                                   "support_force_N_per_m",
+                                                   "kinetic_energy_J_per_m",
+                                                   "elastic_energy_J_per_m",
+                                                   "broken_pairs"};
+    const std::vector<std::string> broken_columns = {"step", "time_s",          "i",   "j", "x_m",
+                                                     "y_m",  "criterion_value", "kind"};
+    // A resumed run keeps the rows up to the checkpoint and appends after them.
+    auto open_csv = [&](const char* name, const std::vector<std::string>& columns,
+                        std::uint64_t bytes, std::uint64_t rows) {
+        const std::string path = (dir / name).string();
+        if (!ck)
+            return std::make_unique<CsvWriter>(path, columns);
+        try {
+            return std::make_unique<CsvWriter>(path, columns.size(), bytes, rows);
+        } catch (const std::runtime_error& e) {
+            throw CheckpointError(e.what());
+        }
+    };
+    const auto load = open_csv("load.csv", load_columns, ck ? ck->loop.load_bytes : 0,
+                               ck ? ck->loop.load_rows : 0);
+    const auto broken = open_csv("broken_pairs.csv", broken_columns, ck ? ck->loop.broken_bytes : 0,
+                                 ck ? ck->loop.broken_rows : 0);
     PvdSeries element_series((dir / "elements.pvd").string());
     PvdSeries pair_series((dir / "pairs.pvd").string());
     int frame = 0;
@@ -99,8 +153,6 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
         return std::lround(k * spacing) == step;
     };
 
-    CsvWriter broken((dir / "broken_pairs.csv").string(),
-                     {"step", "time_s", "i", "j", "x_m", "y_m", "criterion_value", "kind"});
     auto log_breaks = [&]() {
         for (const BreakEvent& b : sim.last_breaks()) {
             const int i = sim.pr.i[b.pair], j = sim.pr.j[b.pair];
@@ -109,7 +161,7 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
                           sim.time(), i, j, 0.5 * (sim.el.x[i] + sim.el.x[j]),
                           0.5 * (sim.el.y[i] + sim.el.y[j]), b.index,
                           sim.pr.interface[b.pair] ? "interface" : "bulk");
-            broken.line(buf);
+            broken->line(buf);
         }
     };
 
@@ -123,8 +175,8 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
         const double ke = sim.kinetic_energy(), w = sim.elastic_energy();
         if (sim.broken_pairs() == 0)
             pre_break.push_back({ke, w, force, support});
-        load.row({double(sim.steps()), sim.time(), u, force, force / ex.contact_width, support, ke,
-                  w, double(sim.broken_pairs())});
+        load->row({double(sim.steps()), sim.time(), u, force, force / ex.contact_width, support, ke,
+                   w, double(sim.broken_pairs())});
     };
 
     double c_p_max = 0;
@@ -132,15 +184,109 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
         c_p_max = std::max(c_p_max, c.c_p);
     const double speed_limit = 0.1 * c_p_max; // a strain of order 0.1: far beyond small strain
 
-    sim.initialize();
-    record();
-    if (frame_due(0))
-        snapshot();
+    std::fprintf(stderr, "mcafrac: %s: %zu elements (", opt.config_name.c_str(), sim.el.n);
+    for (std::size_t b = 0; b < lat.body_names.size(); ++b)
+        std::fprintf(stderr, "%s%s %zu in %d rows", b ? ", " : "", lat.body_names[b].c_str(),
+                     lat.count_in_body(int(b)), lat.rows_in_body(int(b)));
+    std::fprintf(stderr, "), %zu pairs, dt = %.4g s (%.2f of critical), %ld steps\n", sim.pr.m,
+                 sim.time_step(), sim.time_step() / ex.critical_time_step, ex.total_steps);
+
+    LoadMonitor monitor(cfg.run.detachment_fraction, ex.detachment_hold);
+    bool profile_written = false;
+    double wall_before = 0; // wall time of the sessions before a resume
+    if (ck) {
+        // Restore: the stores (constants checked equal above), the counters, the loop state.
+        // The reference path's work arrays stay as this Simulation sized them.
+        auto r_new = std::move(sim.pr.r_new), nx_new = std::move(sim.pr.nx_new),
+             ny_new = std::move(sim.pr.ny_new);
+        sim.el = std::move(ck->el);
+        sim.pr = std::move(ck->pr);
+        sim.pr.r_new = std::move(r_new), sim.pr.nx_new = std::move(nx_new);
+        sim.pr.ny_new = std::move(ny_new);
+        PhaseTimers timers;
+        for (int p = 0; p < static_cast<int>(Phase::count); ++p)
+            if (static_cast<std::size_t>(p) < ck->phase_seconds.size())
+                timers.set_seconds(Phase(p), ck->phase_seconds[p]);
+        sim.restore(ck->time, ck->steps, ck->broken_total, timers);
+        const RunLoopState& l = ck->loop;
+        monitor.restore({l.peak, l.u_peak, l.low_since, l.first_break, l.detached});
+        profile_written = l.profile_written;
+        frame = static_cast<int>(l.frame);
+        element_series.restore(l.element_frames);
+        if (cfg.output.pairs)
+            pair_series.restore(l.pair_frames);
+        pre_break = l.pre_break;
+        wall_before = ck->wall_seconds;
+        std::fprintf(stderr, "mcafrac: resuming %s from step %ld (t = %.6g s)\n",
+                     opt.out_dir.c_str(), sim.steps(), sim.time());
+    } else {
+        sim.initialize();
+        record();
+        if (frame_due(0))
+            snapshot();
+    }
+    auto wall_now = [&]() {
+        return wall_before +
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    };
+    // Checkpoint at the end of a step: the CSV files are synced first so that the row counts
+    // and sizes it records are on disk. The stores are moved into the Checkpoint and back (no
+    // copy of the large arrays).
+    Checkpoint out;
+    auto save_checkpoint = [&]() {
+        load->sync();
+        broken->sync();
+        out.config_text = resolved;
+        out.config_name = opt.config_name;
+        out.time = sim.time();
+        out.steps = sim.steps();
+        out.broken_total = sim.broken_pairs();
+        out.wall_seconds = wall_now();
+        out.phase_seconds.clear();
+        for (int p = 0; p < static_cast<int>(Phase::count); ++p)
+            out.phase_seconds.push_back(sim.timers().seconds(Phase(p)));
+        const LoadMonitor::State m = monitor.state();
+        out.loop = {m.peak,
+                    m.u_peak,
+                    m.low_since,
+                    m.first_break,
+                    m.detached,
+                    profile_written,
+                    frame,
+                    element_series.entries(),
+                    pair_series.entries(),
+                    pre_break,
+                    load->bytes(),
+                    load->rows(),
+                    broken->bytes(),
+                    broken->rows()};
+        std::swap(out.el, sim.el);
+        std::swap(out.pr, sim.pr);
+        try {
+            write_checkpoint(opt.out_dir, out);
+        } catch (...) {
+            std::swap(out.el, sim.el);
+            std::swap(out.pr, sim.pr);
+            throw;
+        }
+        std::swap(out.el, sim.el);
+        std::swap(out.pr, sim.pr);
+    };
+    const long checkpoint_every = cfg.run.checkpoint_every;
+    const double checkpoint_interval = cfg.run.checkpoint_interval;
+    auto last_checkpoint = std::chrono::steady_clock::now();
+    auto checkpoint_due = [&](long s) {
+        if (checkpoint_every > 0 && s % checkpoint_every == 0)
+            return true;
+        return checkpoint_interval > 0 &&
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint)
+                       .count() >= checkpoint_interval;
+    };
+    int stopped_by = 0; // signal number when interrupted
     Progress progress(ex.total_steps, "steps", opt.progress);
     int status = 0;
     std::string failure, stop_reason = "max_displacement";
     // Stress profile along the support body's surface row (paper Figs. 4–5).
-    bool profile_written = false;
     auto write_profile = [&](const std::string& path, double nominal) {
         std::vector<int> row = lat.groups.at(ex.support_body + ".top");
         std::sort(row.begin(), row.end(), [&](int a, int b) { return sim.el.x[a] < sim.el.x[b]; });
@@ -152,8 +298,7 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
                      double(sim.broken_pairs())});
         }
     };
-    LoadMonitor monitor(cfg.run.detachment_fraction, ex.detachment_hold);
-    for (long s = 1; s <= ex.total_steps; ++s) {
+    for (long s = sim.steps() + 1; s <= ex.total_steps; ++s) {
         sim.step();
         log_breaks();
         const double force = component(sim.reaction(ex.driven_group), ex.driven);
@@ -195,8 +340,18 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
         }
         if (last)
             break;
+        if (StopSignals::pending() != 0) {
+            stopped_by = StopSignals::pending();
+            save_checkpoint();
+            stop_reason = "interrupted";
+            break;
+        }
+        if (checkpoint_due(s)) {
+            save_checkpoint();
+            last_checkpoint = std::chrono::steady_clock::now();
+        }
     }
-    if (status == 0)
+    if (status == 0 && stopped_by == 0)
         progress.finish(sim.steps());
     // Quasi-static check (shared note §8): kinetic ≪ elastic energy, and the driven and the
     // supported rows carry the same force, over the loading stage before the first break. Only
@@ -212,7 +367,7 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
             }
     }
     const bool quasi_static = max_ke_ratio < 0.01 && max_mismatch < 0.01;
-    if (!quasi_static)
+    if (!quasi_static && stopped_by == 0)
         std::fprintf(stderr,
                      "mcafrac: warning: the loading is not quasi-static before the first break "
                      "(kinetic/elastic energy up to %.3g, top/bottom force mismatch up to %.3g; "
@@ -220,12 +375,15 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
                      max_ke_ratio, max_mismatch);
 
     const double peak = monitor.peak(), u_at_peak = monitor.displacement_at_peak();
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    const double wall = wall_now();
     nlohmann::ordered_json j;
-    j["status"] = status == 0 ? "completed" : "failed";
+    j["status"] = status != 0 ? "failed" : (stopped_by != 0 ? "interrupted" : "completed");
     if (status != 0)
         j["error"] = failure;
+    if (stopped_by != 0) {
+        j["signal"] = StopSignals::name(stopped_by);
+        j["checkpoint"] = checkpoint_file;
+    }
     j["config"] = opt.config_name;
     j["elements"] = sim.el.n;
     for (std::size_t b = 0; b < lat.body_names.size(); ++b) {
@@ -263,6 +421,17 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
         j["phase_seconds"][std::string(phase_names[p])] = sim.timers().seconds(Phase(p));
     write_text_atomic((dir / "summary.json").string(), j.dump(2) + "\n");
 
+    if (stopped_by != 0) {
+        std::fprintf(stderr,
+                     "mcafrac: interrupted (%s) after step %ld; checkpoint written: continue "
+                     "with `mcafrac run --resume %s`\n",
+                     StopSignals::name(stopped_by), sim.steps(), opt.out_dir.c_str());
+        return 128 + stopped_by;
+    }
+    // A finished run (completed or failed) has nothing to resume.
+    std::error_code ec;
+    fs::remove(dir / checkpoint_file, ec);
+    fs::remove(dir / checkpoint_previous_file, ec);
     if (status != 0) {
         std::fprintf(stderr, "mcafrac: error: %s\n", failure.c_str());
         return status;
@@ -273,6 +442,52 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
     std::printf("%ld steps, %zu elements, %.1f s wall; outputs in %s\n", sim.steps(), sim.el.n,
                 wall, opt.out_dir.c_str());
     return 0;
+}
+
+} // namespace
+
+int run_experiment(const Config& cfg, const RunOptions& opt) {
+    return run_from(cfg, opt, nullptr);
+}
+
+int resume_experiment(const std::string& dir, RunOptions opt) {
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec))
+        throw ConfigError("--resume", "'" + dir + "' is not a run directory (no such directory)");
+    check_writable(dir, "--resume");
+    // The last checkpoint, or the one before it when the last is missing or damaged.
+    const std::string last = (fs::path(dir) / checkpoint_file).string();
+    const std::string previous = (fs::path(dir) / checkpoint_previous_file).string();
+    Checkpoint ck;
+    try {
+        ck = read_checkpoint(last);
+    } catch (const CheckpointError& e) {
+        if (!fs::exists(previous, ec))
+            throw;
+        ck = read_checkpoint(previous);
+        std::fprintf(stderr, "mcafrac: warning: %s; using %s\n", e.what(), previous.c_str());
+    }
+    const std::string resolved_path = (fs::path(dir) / "config.resolved.toml").string();
+    std::string resolved;
+    try {
+        resolved = read_file(resolved_path);
+    } catch (const std::runtime_error& e) {
+        throw CheckpointError(resolved_path + ": missing or unreadable, needed to check the "
+                                              "checkpoint");
+    }
+    if (config_hash(resolved) != config_hash(ck.config_text)) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%016llx, not %016llx",
+                      static_cast<unsigned long long>(config_hash(ck.config_text)),
+                      static_cast<unsigned long long>(config_hash(resolved)));
+        throw CheckpointError(last + ": written for another configuration than " + resolved_path +
+                              " (config hash " + buf + ")");
+    }
+    const Config cfg = parse_config(ck.config_text, {}, last);
+    opt.out_dir = dir;
+    opt.config_name = ck.config_name;
+    opt.progress = opt.progress && cfg.output.progress;
+    return run_from(cfg, opt, &ck);
 }
 
 } // namespace mcafrac

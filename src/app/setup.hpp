@@ -41,6 +41,17 @@ public:
     /// Force at the step of the first broken pair (crack initiation); NaN if none broke.
     double first_break_force() const { return first_break_; }
 
+    /// Everything the monitor carries between updates (for checkpoints).
+    struct State {
+        double peak, u_peak, low_since, first_break;
+        bool detached;
+    };
+    State state() const { return {peak_, u_peak_, low_since_, first_break_, detached_}; }
+    void restore(const State& s) {
+        peak_ = s.peak, u_peak_ = s.u_peak, low_since_ = s.low_since;
+        first_break_ = s.first_break, detached_ = s.detached;
+    }
+
 private:
     double fraction_, hold_;
     double peak_ = -1e300, u_peak_ = 0;

@@ -300,6 +300,8 @@ std::vector<Section> schema(Config& c) {
                      {"stop_at_detachment", &r.stop_at_detachment},
                      {"detachment_fraction", &r.detachment_fraction, "", between('(', 0, 1, ')')},
                      {"detachment_hold", &r.detachment_hold, "s", ge(0)},
+                     {"checkpoint_every", &r.checkpoint_every, "", ge(0)},
+                     {"checkpoint_interval", &r.checkpoint_interval, "s", ge(0)},
                  }});
     s.push_back({{"output"},
                  {

@@ -88,6 +88,10 @@ struct Config {
         bool stop_at_detachment = true;    ///< end once the punch has detached
         double detachment_fraction = 0.05; ///< detached: force below this fraction of the peak …
         double detachment_hold = 0.0;      ///< … for this long (s); 0 = automatic
+        /// Write a checkpoint every this many steps (0 = not by step count).
+        long checkpoint_every = 0;
+        /// Write a checkpoint every this many seconds of wall time (0 = not by time).
+        double checkpoint_interval = 0.0;
         bool operator==(const Run&) const = default;
     } run;
 

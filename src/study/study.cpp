@@ -1,5 +1,7 @@
 #include "study/study.hpp"
 
+#include "app/signals.hpp"
+#include "io/checkpoint.hpp"
 #include "io/config.hpp"
 #include "io/output.hpp"
 #include "io/progress.hpp"
@@ -35,6 +37,9 @@ namespace fs = std::filesystem;
 namespace mcafrac::study {
 
 namespace {
+
+/// Wall-time interval of the checkpoints of a study's runs (s).
+constexpr double study_checkpoint_seconds = 120;
 
 // ---------------------------------------------------------------------------------------------
 // Study file
@@ -148,6 +153,14 @@ std::string read_text(const fs::path& p) {
     return ss.str();
 }
 
+/// An interrupted run of exactly these arguments that left a checkpoint to resume from.
+bool resumable(const fs::path& dir, const std::string& args) {
+    std::error_code ec;
+    return read_text(dir / "study_args.txt") == args &&
+           (fs::exists(dir / checkpoint_file, ec) ||
+            fs::exists(dir / checkpoint_previous_file, ec));
+}
+
 /// A finished run: its summary says "completed" and it was run with exactly these arguments.
 bool reusable(const fs::path& dir, const std::string& args) {
     if (!fs::exists(dir / "summary.json") || read_text(dir / "study_args.txt") != args)
@@ -202,14 +215,28 @@ std::vector<std::string> execute(const std::vector<RunSpec>& runs, const StudySp
         std::snprintf(extra, sizeof extra, "runs %d/%d", done_runs, total_runs);
         progress.update(static_cast<long>(done_weight), extra);
     };
+    // A stop signal is forwarded once to the running runs (each in its own process group, so a
+    // terminal's Ctrl-C reaches them only through here): they checkpoint and exit, and the
+    // next `mcafrac study` resumes them.
+    bool forwarded = false;
     auto finish_one = [&]() {
         int status = 0;
         const pid_t pid = waitpid(-1, &status, 0);
+        if (StopSignals::pending() != 0 && !forwarded) {
+            forwarded = true;
+            for (const auto& [child, spec_of_child] : running)
+                kill(child, StopSignals::pending());
+        }
         if (pid <= 0)
             return;
         const RunSpec* r = running.at(pid);
         running.erase(pid);
         const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+        if (!ok && StopSignals::pending() != 0) {
+            std::fprintf(stderr, "mcafrac study: run %s interrupted (resumed by the next study)\n",
+                         r->name.c_str());
+            return;
+        }
         if (!ok) {
             failed.push_back(r->name);
             std::fprintf(stderr, "mcafrac study: run %s failed (see %s)\n", r->name.c_str(),
@@ -221,6 +248,8 @@ std::vector<std::string> execute(const std::vector<RunSpec>& runs, const StudySp
     };
 
     for (const RunSpec& r : runs) {
+        if (StopSignals::pending() != 0)
+            break;
         const fs::path dir = root / r.name;
         const std::string args = args_text(r, spec.base_config);
         if (reusable(dir, args)) {
@@ -231,16 +260,24 @@ std::vector<std::string> execute(const std::vector<RunSpec>& runs, const StudySp
         }
         while (static_cast<int>(running.size()) >= jobs)
             finish_one();
-        std::error_code ec;
-        fs::remove_all(dir, ec); // a half-written run is redone, never trusted
-        fs::create_directories(dir);
-        write_text_atomic((dir / "study_args.txt").string(), args);
-        std::vector<std::string> argv_store{opt.executable, "run", spec.base_config};
-        for (const auto& s : r.sets) {
-            argv_store.push_back("--set");
-            argv_store.push_back(s);
+        // An interrupted run with a checkpoint is resumed (bit-identical to an uninterrupted
+        // one); any other unfinished run is redone from scratch, never trusted.
+        const bool resume = resumable(dir, args);
+        std::vector<std::string> argv_store{opt.executable, "run"};
+        if (resume) {
+            argv_store.insert(argv_store.end(), {"--resume", dir.string(), "-q"});
+        } else {
+            std::error_code ec;
+            fs::remove_all(dir, ec);
+            fs::create_directories(dir);
+            write_text_atomic((dir / "study_args.txt").string(), args);
+            argv_store.push_back(spec.base_config);
+            for (const auto& s : r.sets) {
+                argv_store.push_back("--set");
+                argv_store.push_back(s);
+            }
+            argv_store.insert(argv_store.end(), {"-q", "-o", dir.string()});
         }
-        argv_store.insert(argv_store.end(), {"-q", "-o", dir.string()});
         std::vector<char*> argv;
         for (auto& s : argv_store)
             argv.push_back(s.data());
@@ -248,13 +285,18 @@ std::vector<std::string> execute(const std::vector<RunSpec>& runs, const StudySp
         posix_spawn_file_actions_t actions;
         posix_spawn_file_actions_init(&actions);
         const std::string log = (dir / "log.txt").string();
-        posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
-                                         0644);
+        posix_spawn_file_actions_addopen(&actions, 1, log.c_str(),
+                                         O_WRONLY | O_CREAT | (resume ? O_APPEND : O_TRUNC), 0644);
         posix_spawn_file_actions_adddup2(&actions, 1, 2);
+        posix_spawnattr_t attr;
+        posix_spawnattr_init(&attr);
+        posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
+        posix_spawnattr_setpgroup(&attr, 0);
         pid_t pid = 0;
         const int rc =
-            posix_spawn(&pid, opt.executable.c_str(), &actions, nullptr, argv.data(), envp.data());
+            posix_spawn(&pid, opt.executable.c_str(), &actions, &attr, argv.data(), envp.data());
         posix_spawn_file_actions_destroy(&actions);
+        posix_spawnattr_destroy(&attr);
         if (rc != 0) {
             std::fprintf(stderr, "mcafrac study: cannot start %s: %s\n", opt.executable.c_str(),
                          std::strerror(rc));
@@ -408,7 +450,11 @@ int run_study(const StudySpec& spec, const StudyOptions& opt) {
     const double a = 0.5 * base.geometry.punch_width;
 
     auto common_sets = [&](const std::string& mode, double e, double d) {
-        std::vector<std::string> sets = spec.overrides;
+        // Runs write a checkpoint every study_checkpoint_seconds (a later override wins), so an
+        // interrupted study resumes them instead of redoing them.
+        std::vector<std::string> sets = {"run.checkpoint_interval=" +
+                                         fmt(study_checkpoint_seconds)};
+        sets.insert(sets.end(), spec.overrides.begin(), spec.overrides.end());
         sets.push_back("loading.mode=\"" + mode + "\"");
         sets.push_back("geometry.element_size=" + fmt(d));
         sets.push_back("materials.punch.youngs_modulus=" + fmt(e * E_h));
@@ -443,8 +489,17 @@ int run_study(const StudySpec& spec, const StudyOptions& opt) {
                  total_runs, spec.element_sizes.size(), spec.stiffness_ratios.size(),
                  spec.modes.size(), spec.mesh_dependent ? ", and the mesh-dependent rerun" : "",
                  opt.out_dir.c_str());
+    StopSignals signals;
+    auto interrupted = [&]() {
+        std::fprintf(stderr,
+                     "mcafrac study: interrupted (%s); run the same command again to resume\n",
+                     StopSignals::name(StopSignals::pending()));
+        return 128 + StopSignals::pending();
+    };
     std::vector<std::string> failed =
         execute(series, spec, opt, progress, done_weight, done_runs, total_runs);
+    if (StopSignals::pending() != 0)
+        return interrupted();
 
     // Power-law fits of the constant-threshold series (paper Eqs. 6, 7; Table 1).
     const fs::path dir(opt.out_dir);
@@ -511,6 +566,8 @@ int run_study(const StudySpec& spec, const StudyOptions& opt) {
             rerun.push_back(r);
         }
         const auto more = execute(rerun, spec, opt, progress, done_weight, done_runs, total_runs);
+        if (StopSignals::pending() != 0)
+            return interrupted();
         failed.insert(failed.end(), more.begin(), more.end());
         collect(rerun);
     }

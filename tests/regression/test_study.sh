@@ -2,8 +2,9 @@
 # End-to-end test of `mcafrac study` on a tiny sweep (small punch sample, 2 coarse sizes, tension,
 # plus the mesh-dependent rerun), including a resume after an interrupted study:
 #  1. start the study, interrupt it (SIGINT) once the first run has finished;
-#  2. run it again: the finished run is reused (its summary.json is untouched), the others are
-#     (re)done, and every output of the study exists;
+#  2. run it again: the finished run is reused (its summary.json is untouched), the interrupted
+#     run (status "interrupted", with a checkpoint) is resumed from its checkpoint, the others
+#     are done, and every output of the study exists;
 #  3. a run whose summary.json is missing (a killed run) is redone, never trusted.
 # Usage: test_study.sh MCAFRAC SOURCE_DIR WORK_DIR
 set -u
@@ -30,17 +31,30 @@ enabled = true
 EOT
 OUT="$WORK/out"
 
-# 1. Start and interrupt after the first finished run.
+# 1. Start and interrupt after the first finished run, while the second one is stepping (it has
+#    rows in its load.csv and no summary yet).
 setsid "$MCAFRAC" study "$WORK/tiny.toml" -o "$OUT" -j 1 -q >"$WORK/first.log" 2>&1 &
 PID=$!
-for _ in $(seq 1 600); do
-    ls "$OUT"/runs/*/summary.json >/dev/null 2>&1 && break
-    sleep 0.1
+second_running() {
+    for d in "$OUT"/runs/*/; do
+        [ ! -e "$d/summary.json" ] && [ -f "$d/load.csv" ] &&
+            [ "$(wc -l <"$d/load.csv")" -gt 2 ] && return 0
+    done
+    return 1
+}
+for _ in $(seq 1 1200); do
+    ls "$OUT"/runs/*/summary.json >/dev/null 2>&1 && second_running && break
+    sleep 0.05
 done
 kill -INT -- -"$PID" 2>/dev/null
 wait "$PID"
-first_done=$(ls "$OUT"/runs/*/summary.json 2>/dev/null | head -n 1)
+first_done=$(grep -l '"status": "completed"' "$OUT"/runs/*/summary.json 2>/dev/null | head -n 1)
 [ -n "$first_done" ] || fail "no run finished before the interruption"
+# The run that was going when the study was interrupted stopped cleanly with a checkpoint.
+stopped=$(grep -l '"status": "interrupted"' "$OUT"/runs/*/summary.json 2>/dev/null | head -n 1)
+[ -n "$stopped" ] || fail "no run was interrupted with status 'interrupted': $(cat "$WORK/first.log")"
+stopped_dir=$(dirname "$stopped")
+[ -s "$stopped_dir/checkpoint.bin" ] || fail "the interrupted run $stopped_dir has no checkpoint"
 stamp=$(stat -c %Y.%s "$first_done")
 sleep 1
 
@@ -48,6 +62,9 @@ sleep 1
 "$MCAFRAC" study "$WORK/tiny.toml" -o "$OUT" -j 2 -q >"$WORK/second.log" 2>&1 ||
     fail "resumed study failed: $(tail -5 "$WORK/second.log")"
 [ "$(stat -c %Y.%s "$first_done")" = "$stamp" ] || fail "finished run $first_done was redone"
+grep -q "resuming" "$stopped_dir/log.txt" || fail "the interrupted run was not resumed: $(cat "$stopped_dir/log.txt")"
+grep -q '"status": "completed"' "$stopped_dir/summary.json" || fail "the resumed run did not complete"
+[ ! -e "$stopped_dir/checkpoint.bin" ] || fail "a completed run kept its checkpoint"
 for f in runs.csv strength.csv table1.csv profiles.csv invariance.csv study.json report.md; do
     [ -s "$OUT/$f" ] || fail "missing $f"
 done
