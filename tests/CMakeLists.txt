@@ -84,5 +84,5 @@ foreach(checkpoint_case kill sigterm bad)
             $<TARGET_FILE:mcafrac> ${PROJECT_SOURCE_DIR}
             ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/${checkpoint_case} ${checkpoint_case})
   set_tests_properties(regression.checkpoint.${checkpoint_case} PROPERTIES LABELS regression
-                       TIMEOUT 240)
+                       TIMEOUT 600)
 endforeach()

@@ -284,6 +284,7 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
     };
     int stopped_by = 0; // signal number when interrupted
     Progress progress(ex.total_steps, "steps", opt.progress);
+    progress.set_start(sim.steps());
     int status = 0;
     std::string failure, stop_reason = "max_displacement";
     // Stress profile along the support body's surface row (paper Figs. 4–5).

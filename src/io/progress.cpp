@@ -47,7 +47,7 @@ void Progress::finish(long done, const std::string& extra) {
 void Progress::print(long done, const std::string& extra, bool final) {
     const double elapsed = std::chrono::duration<double>(clock::now() - start_).count();
     const double frac = static_cast<double>(done) / total_;
-    const double rate = elapsed > 0 ? done / elapsed : 0.0;
+    const double rate = elapsed > 0 ? (done - start_done_) / elapsed : 0.0;
     char line[256];
     if (final)
         std::snprintf(line, sizeof line, "[100%%] %ld %s in %s (%.3g %s/s)", done, unit_.c_str(),

@@ -15,6 +15,9 @@ public:
     Progress(long total, std::string unit, bool enabled, std::FILE* out = stderr);
     /// Reports that `done` units are complete; `extra` is appended to the line.
     void update(long done, const std::string& extra = {});
+    /// Work already done before this display started (a resumed run): the rate and the ETA
+    /// count only what is done after it.
+    void set_start(long done) { start_done_ = done; }
     /// Ends the display with a final line: `done` units in the total time.
     void finish(long done, const std::string& extra = {});
 
@@ -28,6 +31,7 @@ private:
     std::FILE* out_;
     clock::time_point start_, last_;
     int last_decile_ = -1;
+    long start_done_ = 0;
 };
 
 /// "1h02m", "3m05s", "12.3s".
