@@ -184,28 +184,40 @@ void seal_checkpoint(std::string& b) {
 }
 
 std::string encode_checkpoint(const Checkpoint& c) {
-    std::vector<Out> sec(section_count);
-    sec[0].put(c.config_text);
-    sec[0].put(c.config_name);
-    sec[1].put(c.time);
-    sec[1].put(c.steps);
-    sec[1].put(c.broken_total);
-    sec[1].put(c.wall_seconds);
-    sec[1].put(c.phase_seconds);
-    sec[2].put<std::uint64_t>(c.el.n);
-    element_arrays(c.el, [&](const auto& v) { sec[2].put(v); });
-    sec[3].put<std::uint64_t>(c.pr.m);
-    pair_arrays(c.pr, [&](const auto& v) { sec[3].put(v); });
+    // One buffer (the checkpoint is as large as the stores): each section's size is patched in
+    // once its body is written.
+    Out o;
+    o.bytes.assign(header_size, '\0');
+    std::uint32_t s = 0;
+    std::size_t size_at = 0;
+    auto begin = [&]() {
+        o.put(section_tags[s++]);
+        size_at = o.bytes.size();
+        o.put<std::uint64_t>(0);
+    };
+    auto end = [&]() { store_at<std::uint64_t>(o.bytes, size_at, o.bytes.size() - size_at - 8); };
+    begin();
+    o.put(c.config_text), o.put(c.config_name);
+    end(), begin();
+    o.put(c.time), o.put(c.steps), o.put(c.broken_total), o.put(c.wall_seconds);
+    o.put(c.phase_seconds);
+    end(), begin();
+    o.put<std::uint64_t>(c.el.n);
+    element_arrays(c.el, [&](const auto& v) { o.put(v); });
+    end(), begin();
+    o.put<std::uint64_t>(c.pr.m);
+    pair_arrays(c.pr, [&](const auto& v) { o.put(v); });
+    end(), begin();
     const RunLoopState& l = c.loop;
-    Out& o = sec[4];
     o.put(l.peak), o.put(l.u_peak), o.put(l.low_since), o.put(l.first_break);
     o.put<std::uint8_t>(l.detached), o.put<std::uint8_t>(l.profile_written), o.put(l.frame);
     encode_frames(o, l.element_frames);
     encode_frames(o, l.pair_frames);
     o.put(l.pre_break);
     o.put(l.load_bytes), o.put(l.load_rows), o.put(l.broken_bytes), o.put(l.broken_rows);
+    end();
 
-    std::string b(header_size, '\0');
+    std::string& b = o.bytes;
     std::memcpy(b.data(), magic, sizeof magic);
     store_at(b, at_version, checkpoint_format_version);
     store_at(b, at_order, byte_order_tag);
@@ -213,16 +225,9 @@ std::string encode_checkpoint(const Checkpoint& c) {
     store_at<std::uint32_t>(b, at_header, header_size);
     store_at(b, at_config_hash, config_hash(c.config_text));
     store_at(b, at_sections, section_count);
-    for (std::uint32_t s = 0; s < section_count; ++s) {
-        Out h;
-        h.put(section_tags[s]);
-        h.put<std::uint64_t>(sec[s].bytes.size());
-        b += h.bytes;
-        b += sec[s].bytes;
-    }
     store_at<std::uint64_t>(b, at_payload_size, b.size() - header_size);
     seal_checkpoint(b);
-    return b;
+    return std::move(b);
 }
 
 Checkpoint decode_checkpoint(const std::string& b, const std::string& name) {
