@@ -119,13 +119,18 @@ Lattice build_lattice(const LatticeSpec& spec) {
             j = jmin + ((j - jmin) % spec.periodic.rows + spec.periodic.rows) % spec.periodic.rows;
     };
 
-    // Nearest neighbours: the right neighbour in the row and the two neighbours in the row above.
-    for (std::size_t e = 0; e < lat.elements(); ++e) {
-        const int k = lat.column[e], j = lat.row[e];
-        const int up_left = parity(j) == 0 ? k - 1 : k;
-        const std::array<std::array<int, 2>, 3> nb{
-            {{k + 1, j}, {up_left, j + 1}, {up_left + 1, j + 1}}};
-        for (auto [kk, jj] : nb) {
+    // Nearest neighbours, in (direction, row, column) order: first every element's right
+    // neighbour (E), then its upper-left (NW), then its upper-right (NE) one, each direction in
+    // row-major element order. Within one row of a body, consecutive pairs of one direction then
+    // have consecutive i and consecutive j, so the fast path sees unit-stride runs (fast_path.hpp).
+    // A pair found twice (only possible through periodic images) is kept at its first place.
+    std::unordered_map<std::int64_t, char> seen;
+    for (int dir = 0; dir < 3; ++dir) {
+        for (std::size_t e = 0; e < lat.elements(); ++e) {
+            const int k = lat.column[e], j = lat.row[e];
+            const int up_left = parity(j) == 0 ? k - 1 : k;
+            int kk = dir == 0 ? k + 1 : (dir == 1 ? up_left : up_left + 1);
+            int jj = dir == 0 ? j : j + 1;
             wrap(kk, jj);
             auto it = index.find(site_key(kk, jj));
             if (it == index.end())
@@ -133,11 +138,12 @@ Lattice build_lattice(const LatticeSpec& spec) {
             const int a = static_cast<int>(e), b = it->second;
             if (a == b)
                 continue;
-            lat.pair.push_back({std::min(a, b), std::max(a, b)});
+            const std::array<int, 2> pr{std::min(a, b), std::max(a, b)};
+            if ((px || py) && !seen.emplace(site_key(pr[0], pr[1]), 1).second)
+                continue;
+            lat.pair.push_back(pr);
         }
     }
-    std::sort(lat.pair.begin(), lat.pair.end());
-    lat.pair.erase(std::unique(lat.pair.begin(), lat.pair.end()), lat.pair.end());
 
     // Groups.
     std::vector<int> all(lat.elements());

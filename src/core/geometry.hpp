@@ -65,10 +65,11 @@ struct Box {
 /// named element groups.
 struct Lattice {
     double element_size = 0;
-    std::vector<Vec2> position;           ///< element centres (m)
-    std::vector<int> body;                ///< body index per element
-    std::vector<int> row, column;         ///< lattice indices (j, k) per element
-    std::vector<std::array<int, 2>> pair; ///< nearest-neighbour pairs, i < j
+    std::vector<Vec2> position;   ///< element centres (m)
+    std::vector<int> body;        ///< body index per element
+    std::vector<int> row, column; ///< lattice indices (j, k) per element
+    /// Nearest-neighbour pairs, i < j, ordered by (direction E, NW, NE; row; column).
+    std::vector<std::array<int, 2>> pair;
     std::vector<std::string> body_names;
     std::vector<int> body_material; ///< material index per body
     Box box;

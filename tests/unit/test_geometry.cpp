@@ -363,9 +363,10 @@ TEST(PeriodicBlock, BoxDeltaWraps) {
     const Vec2 w = lat.box.delta(lat.position[last], lat.position[first]);
     EXPECT_NEAR(w.x, d, 1e-12 * d);
     EXPECT_NEAR(w.y, 0.0, 1e-12 * d);
-    EXPECT_TRUE(
-        std::binary_search(lat.pair.begin(), lat.pair.end(),
-                           std::array<int, 2>{std::min(first, last), std::max(first, last)}));
+    // (The pair list is in (direction, row, column) order, not sorted: search it linearly.)
+    EXPECT_NE(std::find(lat.pair.begin(), lat.pair.end(),
+                        std::array<int, 2>{std::min(first, last), std::max(first, last)}),
+              lat.pair.end());
 }
 
 TEST(PeriodicBlock, OddRowsPeriodicInYThrows) {
