@@ -42,7 +42,13 @@ target_link_libraries(mcafrac_core PUBLIC mcafrac_warnings)
 # not depend on the thread count. Release flags only (-O3): no -march (the CI machine may differ)
 # and no -ffast-math (IEEE semantics keep the two step paths bit-identical and the NaN checks
 # working). -fno-math-errno drops the errno branch around sqrt; it changes no result.
-target_compile_options(mcafrac_core PRIVATE -fno-math-errno)
+# -ffp-contract=off: no fused multiply-add anywhere, so that the fast path's AVX2/AVX-512 kernels
+# (selected at run time, fast_path.cpp), its SSE2 kernels and the reference loops round alike.
+target_compile_options(mcafrac_core PRIVATE -fno-math-errno -ffp-contract=off)
+# The fast path's kernels select between computed values instead of branching; -fno-trapping-math
+# lets the vectoriser compute both sides of such a select (values are unchanged: no code looks at
+# floating-point exception flags).
+set_source_files_properties(src/core/fast_path.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 option(MCAFRAC_OPENMP "Run the time step on OpenMP threads" ON)
 if(MCAFRAC_OPENMP)
   find_package(OpenMP REQUIRED COMPONENTS CXX)

@@ -5,13 +5,81 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
+#include <limits>
 #include <stdexcept>
+#include <string_view>
 
 #ifdef _OPENMP
 #include <omp.h>
 #endif
 
+// The kernels below are written once, as always-inline bodies, and instantiated for three
+// instruction sets with GCC's target attribute; build() picks one set through a table of function
+// pointers. Without GCC on x86-64 only the generic set exists.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define MCAFRAC_MULTI_ISA 1
+#define MCAFRAC_INLINE [[gnu::always_inline]] inline
+#else
+#define MCAFRAC_MULTI_ISA 0
+#define MCAFRAC_INLINE inline
+#endif
+
 namespace mcafrac {
+
+// ---- Arguments of the kernels (plain pointers into the stores and the fast path's arrays) ----
+
+struct FastPath::KickArgs {
+    double *x, *y, *th, *vx, *vy, *om;
+    const double *fx, *fy, *tq, *im, *ij;
+    double h, keep, dt;
+};
+
+struct FastPath::KinArgs {
+    const int *pi, *pj;
+    const double *x, *y, *th, *th_old, *vol;
+    double *r, *nx, *ny;
+    const double *qi, *sigma;
+    const std::uint8_t* bonded;
+    std::int64_t* bonded_copy;
+    double *dr, *dl, *wx;
+    std::int64_t* counts;
+    const std::uint16_t* cls;
+    const PairConstants* table;
+    double w;
+    const Box* box;
+    const int* indexed;
+};
+
+struct FastPath::UpdateArgs {
+    const int *pi, *pj;
+    const double *a, *dr, *dl, *eta;
+    const std::int64_t* bonded;
+    double *sigma, *tau, *sv, *tv, *qi;
+    const std::uint16_t* cls;
+    const PairConstants* table;
+    double visc_scale, friction;
+    const int* indexed;
+};
+
+struct FastPath::GatherArgs {
+    const int* begin;
+    const std::uint32_t* adj;
+    const int* material;
+    const LawConstants* law;
+    double w, S;
+    // mean_stress
+    const double* wx;
+    const std::int64_t* counts;
+    const double* th;
+    double *th_old, *vol, *dvol, *a, *occ;
+    // tensors_forces
+    const std::int64_t* bonded;
+    const double *sigma, *tau, *sv, *tv, *nx, *ny, *r, *qi;
+    double *sxx, *syy, *sxy, *szz, *fx, *fy, *tq, *q;
+    bool bound;
+    double q_safe;
+};
 
 namespace {
 
@@ -37,6 +105,439 @@ long count(std::size_t n) {
     return static_cast<long>(n);
 }
 
+/// Longest indexed pair segment.
+constexpr int max_segment = 1024;
+/// Elements per block of the fused sweep (segments never cross a block boundary).
+constexpr int block_elements = 256;
+/// Shortest run worth a vector loop; shorter ones join indexed segments.
+constexpr int min_run = 8;
+
+using PairSegment = FastPath::PairSegment;
+using ElementSegment = FastPath::ElementSegment;
+
+using KickArgs = FastPath::KickArgs;
+using KinArgs = FastPath::KinArgs;
+using UpdateArgs = FastPath::UpdateArgs;
+using GatherArgs = FastPath::GatherArgs;
+
+// ---- Kernel bodies ----
+
+/// Half kick of elements [e0, e1), with the drift when `drift` (kick_drift) or alone (kick_bc).
+MCAFRAC_INLINE void kick_body(const KickArgs& k, long e0, long e1, bool drift) {
+    double* __restrict vx = k.vx;
+    double* __restrict vy = k.vy;
+    double* __restrict om = k.om;
+    const double* __restrict fx = k.fx;
+    const double* __restrict fy = k.fy;
+    const double* __restrict tq = k.tq;
+    const double* __restrict im = k.im;
+    const double* __restrict ij = k.ij;
+    const double h = k.h, keep = k.keep, dt = k.dt;
+    auto kick = [&](long e) {
+        vx[e] = ops::kick(vx[e], fx[e], im[e], h, keep);
+        vy[e] = ops::kick(vy[e], fy[e], im[e], h, keep);
+        om[e] = ops::kick(om[e], tq[e], ij[e], h, keep);
+    };
+    if (!drift) {
+#pragma omp simd
+        for (long e = e0; e < e1; ++e)
+            kick(e);
+        return;
+    }
+    double* __restrict x = k.x;
+    double* __restrict y = k.y;
+    double* __restrict th = k.th;
+#pragma omp simd
+    for (long e = e0; e < e1; ++e) {
+        kick(e);
+        x[e] += dt * vx[e];
+        y[e] += dt * vy[e];
+        th[e] += dt * om[e];
+    }
+}
+
+/// Kinematics of one pair through the indices (indexed segments, periodic boxes).
+inline void kinematics_pair(const KinArgs& k, long p, bool periodic) {
+    const int i = k.pi[p], j = k.pj[p];
+    double dx = k.x[j] - k.x[i], dy = k.y[j] - k.y[i];
+    if (periodic) {
+        const Vec2 d = k.box->delta({k.x[i], k.y[i]}, {k.x[j], k.y[j]});
+        dx = d.x;
+        dy = d.y;
+    }
+    const ops::PairMotion mo = ops::pair_motion(dx, dy, k.r[p], k.nx[p], k.ny[p], k.qi[p],
+                                                k.th[i] - k.th_old[i], k.th[j] - k.th_old[j]);
+    k.dr[p] = mo.dr;
+    k.dl[p] = mo.dl;
+    k.r[p] = mo.r_new;
+    k.nx[p] = mo.nx;
+    k.ny[p] = mo.ny;
+    const PairConstants& c = k.table[k.cls[p]];
+    k.wx[p] =
+        ops::predictor_term(mo.dr, k.sigma[p], k.vol[i], k.vol[j], c.inv_c, c.cl_i, c.cl_j, k.w);
+    k.bonded_copy[p] = k.bonded[p];
+    k.counts[p] = ops::predictor_counts(mo.dr, k.sigma[p], k.bonded[p] != 0, c.inv_c);
+}
+
+/// Kinematics of a segment. In a run, blocks of pairs go through a vector loop with the Δφ
+/// series; a block in which some pair needs atan2 (rare: |Δφ| ≥ 1e-2) has those pairs' Δl
+/// recomputed from the saved old geometry.
+MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bool periodic) {
+    if (seg.i0 < 0) {
+        for (long q = seg.p0; q < seg.p0 + seg.len; ++q)
+            kinematics_pair(k, k.indexed[q], periodic);
+        return;
+    }
+    if (periodic) {
+        for (long p = seg.p0; p < seg.p0 + seg.len; ++p)
+            kinematics_pair(k, p, true);
+        return;
+    }
+    constexpr int B = 256;
+    double r0[B], nx0[B], ny0[B];
+    const PairConstants c = k.table[seg.cls];
+    const double w = k.w;
+    for (int b = 0; b < seg.len; b += B) {
+        const int nb = std::min(B, seg.len - b);
+        const long p = seg.p0 + b, i = seg.i0 + b, j = seg.j0 + b;
+        const double* __restrict xi = k.x + i;
+        const double* __restrict xj = k.x + j;
+        const double* __restrict yi = k.y + i;
+        const double* __restrict yj = k.y + j;
+        const double* __restrict ti = k.th + i;
+        const double* __restrict tj = k.th + j;
+        const double* __restrict toi = k.th_old + i;
+        const double* __restrict toj = k.th_old + j;
+        const double* __restrict vi = k.vol + i;
+        const double* __restrict vj = k.vol + j;
+        double* __restrict r = k.r + p;
+        double* __restrict nx = k.nx + p;
+        double* __restrict ny = k.ny + p;
+        const double* __restrict qi = k.qi + p;
+        const double* __restrict sigma = k.sigma + p;
+        const std::uint8_t* __restrict bonded_in = k.bonded + p;
+        std::int64_t* __restrict bonded = k.bonded_copy + p;
+        double* __restrict dr = k.dr + p;
+        double* __restrict dl = k.dl + p;
+        double* __restrict wx = k.wx + p;
+        std::int64_t* __restrict counts = k.counts + p;
+        // The bonded flags as 64-bit integers, the width of the doubles: a vector loop that mixes
+        // bytes with doubles is much slower (GCC then picks 16-byte vectors).
+        for (int t = 0; t < nb; ++t)
+            bonded[t] = bonded_in[t];
+        std::memcpy(r0, r, sizeof(double) * nb);
+        std::memcpy(nx0, nx, sizeof(double) * nb);
+        std::memcpy(ny0, ny, sizeof(double) * nb);
+        long large = 0;
+#pragma omp simd reduction(| : large)
+        for (int t = 0; t < nb; ++t) {
+            const ops::PairMotion mo =
+                ops::pair_motion_series(xj[t] - xi[t], yj[t] - yi[t], r0[t], nx0[t], ny0[t], qi[t],
+                                        ti[t] - toi[t], tj[t] - toj[t]);
+            dr[t] = mo.dr;
+            dl[t] = mo.dl;
+            r[t] = mo.r_new;
+            nx[t] = mo.nx;
+            ny[t] = mo.ny;
+            wx[t] = ops::predictor_term(mo.dr, sigma[t], vi[t], vj[t], c.inv_c, c.cl_i, c.cl_j, w);
+            counts[t] = ops::predictor_counts(mo.dr, sigma[t], bonded[t] != 0, c.inv_c);
+            large |= mo.small ? 0 : 1;
+        }
+        if (large)
+            for (int t = 0; t < nb; ++t) {
+                const ops::PairMotion mo =
+                    ops::pair_motion(xj[t] - xi[t], yj[t] - yi[t], r0[t], nx0[t], ny0[t], qi[t],
+                                     ti[t] - toi[t], tj[t] - toj[t]);
+                dl[t] = mo.dl;
+            }
+    }
+}
+
+/// Pair stress update of a segment.
+MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg) {
+    const double vs = u.visc_scale, mu = u.friction;
+    if (seg.i0 < 0) {
+        for (long q = seg.p0; q < seg.p0 + seg.len; ++q) {
+            const long p = u.indexed[q];
+            ops::pair_stress_update(u.dr[p], u.dl[p], u.a[u.pi[p]], u.a[u.pj[p]], u.table[u.cls[p]],
+                                    u.eta[p], vs, mu, u.bonded[p] != 0, u.sigma[p], u.tau[p],
+                                    u.sv[p], u.tv[p], u.qi[p]);
+        }
+        return;
+    }
+    const long p = seg.p0;
+    const double* __restrict ai = u.a + seg.i0;
+    const double* __restrict aj = u.a + seg.j0;
+    const double* __restrict dr = u.dr + p;
+    const double* __restrict dl = u.dl + p;
+    const double* __restrict eta = u.eta + p;
+    const std::int64_t* __restrict bonded = u.bonded + p;
+    double* __restrict sigma = u.sigma + p;
+    double* __restrict tau = u.tau + p;
+    double* __restrict sv = u.sv + p;
+    double* __restrict tv = u.tv + p;
+    double* __restrict qi = u.qi + p;
+    const PairConstants c = u.table[seg.cls];
+#pragma omp simd
+    for (int t = 0; t < seg.len; ++t)
+        ops::pair_stress_update(dr[t], dl[t], ai[t], aj[t], c, eta[t], vs, mu, bonded[t] != 0,
+                                sigma[t], tau[t], sv[t], tv[t], qi[t]);
+}
+
+/// Predictor gather of a segment: ϑ, Δϑ, a, occupancy; θ_old = θ.
+MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& seg) {
+    const double w = g.w;
+    if (seg.deg < 0) {
+        for (long e = seg.e0; e < seg.e0 + seg.len; ++e) {
+            const LawConstants& l = g.law[g.material[e]];
+            double sum = 0.0, o = 0.0;
+            for (int k = g.begin[e]; k < g.begin[e + 1]; ++k) {
+                const std::uint32_t p = g.adj[k] >> 1;
+                if (g.counts[p]) {
+                    sum += g.wx[p] * l.inv_two_g;
+                    o += w;
+                }
+            }
+            ops::predictor_element(sum, o, l, g.vol[e], g.dvol[e], g.a[e]);
+            g.occ[e] = o;
+            g.th_old[e] = g.th[e];
+        }
+        return;
+    }
+    const LawConstants l = g.law[seg.material];
+    const long e0 = seg.e0;
+    const double* __restrict th = g.th + e0;
+    double* __restrict th_old = g.th_old + e0;
+    double* __restrict vol = g.vol + e0;
+    double* __restrict dvol = g.dvol + e0;
+    double* __restrict a = g.a + e0;
+    double* __restrict occ = g.occ + e0;
+    const double* __restrict wx[6];
+    const std::int64_t* __restrict cnt[6];
+    bool use[6];
+    for (int s = 0; s < 6; ++s) {
+        // Unused slots read slot 0's pairs (valid memory) and add nothing.
+        const int b = s < seg.deg ? seg.base[s] : seg.base[0];
+        wx[s] = g.wx + b;
+        cnt[s] = g.counts + b;
+        use[s] = s < seg.deg;
+    }
+#pragma omp simd
+    for (int t = 0; t < seg.len; ++t) {
+        double sum = 0.0, o = 0.0;
+#pragma GCC unroll 6
+        for (int s = 0; s < 6; ++s) {
+            const bool on = use[s] & (cnt[s][t] != 0);
+            sum += on ? wx[s][t] * l.inv_two_g : 0.0;
+            o += on ? w : 0.0;
+        }
+        ops::predictor_element(sum, o, l, vol[t], dvol[t], a[t]);
+        occ[t] = o;
+        th_old[t] = th[t];
+    }
+}
+
+/// One slot of a run of the tensors-and-forces gather: adds the faces of pairs p .. p + nb − 1
+/// to the accumulators of elements 0 .. nb − 1 of the block; J: the elements are the pairs' j
+/// (force −F, written x + (−F), which is x − F exactly; lever arm q_j = r − q_i). An inactive
+/// face adds +0.0, which changes no sum.
+template <bool J>
+MCAFRAC_INLINE void face_slot(const GatherArgs& g, long p, int nb, double* __restrict axx,
+                              double* __restrict ayy, double* __restrict axy,
+                              double* __restrict afx, double* __restrict afy,
+                              double* __restrict atq) {
+    const double* __restrict sig = g.sigma + p;
+    const double* __restrict tau = g.tau + p;
+    const double* __restrict sv = g.sv + p;
+    const double* __restrict tv = g.tv + p;
+    const double* __restrict nx = g.nx + p;
+    const double* __restrict ny = g.ny + p;
+    const double* __restrict r = g.r + p;
+    const double* __restrict qi = g.qi + p;
+    const std::int64_t* __restrict bonded = g.bonded + p;
+    const double w = g.w, S = g.S;
+#pragma omp simd
+    for (int t = 0; t < nb; ++t) {
+        const double sg = sig[t], ta = tau[t], n_x = nx[t], n_y = ny[t];
+        const bool on = ops::face_active(bonded[t] != 0, sg);
+        const ops::FaceTensor ft = ops::face_tensor(sg, ta, n_x, n_y, w);
+        axx[t] += on ? ft.xx : 0.0;
+        ayy[t] += on ? ft.yy : 0.0;
+        axy[t] += on ? ft.xy : 0.0;
+        const ops::FaceForce f = ops::face_force(sg, sv[t], ta, tv[t], n_x, n_y, S);
+        const double lever = J ? r[t] - qi[t] : qi[t];
+        afx[t] += on ? (J ? -f.fx : f.fx) : 0.0;
+        afy[t] += on ? (J ? -f.fy : f.fy) : 0.0;
+        atq[t] += on ? lever * f.ft : 0.0;
+    }
+}
+
+/// Element tensors and forces of a segment; returns whether an element reached the von Mises
+/// bound (or is not finite).
+MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegment& seg) {
+    const double w = g.w, S = g.S, q_safe = g.q_safe;
+    const bool bound = g.bound;
+    long hot = 0;
+    if (seg.deg < 0) {
+        for (long e = seg.e0; e < seg.e0 + seg.len; ++e) {
+            double xx = 0.0, yy = 0.0, xy = 0.0, sx = 0.0, sy = 0.0, sm = 0.0;
+            for (int k = g.begin[e]; k < g.begin[e + 1]; ++k) {
+                const std::uint32_t code = g.adj[k], p = code >> 1;
+                if (!ops::face_active(g.bonded[p] != 0, g.sigma[p]))
+                    continue;
+                const ops::FaceTensor t =
+                    ops::face_tensor(g.sigma[p], g.tau[p], g.nx[p], g.ny[p], w);
+                xx += t.xx;
+                yy += t.yy;
+                xy += t.xy;
+                const ops::FaceForce f =
+                    ops::face_force(g.sigma[p], g.sv[p], g.tau[p], g.tv[p], g.nx[p], g.ny[p], S);
+                if (code & 1u) { // e is j: −F, lever arm q_j = r − q_i
+                    sx -= f.fx;
+                    sy -= f.fy;
+                    sm += (g.r[p] - g.qi[p]) * f.ft;
+                } else {
+                    sx += f.fx;
+                    sy += f.fy;
+                    sm += g.qi[p] * f.ft;
+                }
+            }
+            const double zz = g.law[g.material[e]].zz_factor * (xx + yy);
+            g.sxx[e] = xx;
+            g.syy[e] = yy;
+            g.sxy[e] = xy;
+            g.szz[e] = zz;
+            g.fx[e] = sx;
+            g.fy[e] = sy;
+            g.tq[e] = sm;
+            if (bound) {
+                g.q[e] = ops::von_mises_sq(xx, yy, xy, zz);
+                hot |= !(g.q[e] < q_safe); // NaN counts as hot
+            }
+        }
+        return hot != 0;
+    }
+    // A run, slot by slot into block accumulators: slot k of element e0 + t is pair
+    // base[k] + t, so every slot is a unit-stride loop, and each element still adds its faces
+    // in ascending pair order (slot order).
+    const double zz_factor = g.law[seg.material].zz_factor;
+    constexpr int B = 256;
+    double axx[B], ayy[B], axy[B], afx[B], afy[B], atq[B];
+    for (int b = 0; b < seg.len; b += B) {
+        const int nb = std::min(B, seg.len - b);
+        for (int t = 0; t < nb; ++t)
+            axx[t] = ayy[t] = axy[t] = afx[t] = afy[t] = atq[t] = 0.0;
+        for (int k = 0; k < seg.deg; ++k) {
+            const long p = seg.base[k] + b;
+            if ((seg.side >> k) & 1u)
+                face_slot<true>(g, p, nb, axx, ayy, axy, afx, afy, atq);
+            else
+                face_slot<false>(g, p, nb, axx, ayy, axy, afx, afy, atq);
+        }
+        const long e0 = seg.e0 + b;
+        double* __restrict sxx = g.sxx + e0;
+        double* __restrict syy = g.syy + e0;
+        double* __restrict sxy = g.sxy + e0;
+        double* __restrict szz = g.szz + e0;
+        double* __restrict fx = g.fx + e0;
+        double* __restrict fy = g.fy + e0;
+        double* __restrict tq = g.tq + e0;
+        double* __restrict q = g.q + e0;
+#pragma omp simd reduction(| : hot)
+        for (int t = 0; t < nb; ++t) {
+            const double xx = axx[t], yy = ayy[t], xy = axy[t];
+            const double zz = zz_factor * (xx + yy);
+            sxx[t] = xx;
+            syy[t] = yy;
+            sxy[t] = xy;
+            szz[t] = zz;
+            fx[t] = afx[t];
+            fy[t] = afy[t];
+            tq[t] = atq[t];
+            if (bound) {
+                const double qe = ops::von_mises_sq(xx, yy, xy, zz);
+                q[t] = qe;
+                hot |= !(qe < q_safe) ? 1 : 0; // NaN counts as hot
+            }
+        }
+    }
+    return hot != 0;
+}
+
+// ---- The kernel sets ----
+
+struct Kernels {
+    void (*kick)(const KickArgs&, long, long, bool);
+    void (*kinematics)(const KinArgs&, const PairSegment&, bool);
+    void (*update)(const UpdateArgs&, const PairSegment&);
+    void (*mean_stress)(const GatherArgs&, const ElementSegment&);
+    bool (*tensors_forces)(const GatherArgs&, const ElementSegment&);
+};
+
+#define MCAFRAC_KERNEL_SET(NAME, ATTR)                                                             \
+    ATTR void kick_##NAME(const KickArgs& k, long e0, long e1, bool drift) {                       \
+        kick_body(k, e0, e1, drift);                                                               \
+    }                                                                                              \
+    ATTR void kinematics_##NAME(const KinArgs& k, const PairSegment& s, bool periodic) {           \
+        kinematics_body(k, s, periodic);                                                           \
+    }                                                                                              \
+    ATTR void update_##NAME(const UpdateArgs& u, const PairSegment& s) {                           \
+        update_body(u, s);                                                                         \
+    }                                                                                              \
+    ATTR void mean_stress_##NAME(const GatherArgs& g, const ElementSegment& s) {                   \
+        mean_stress_body(g, s);                                                                    \
+    }                                                                                              \
+    ATTR bool tensors_forces_##NAME(const GatherArgs& g, const ElementSegment& s) {                \
+        return tensors_forces_body(g, s);                                                          \
+    }                                                                                              \
+    constexpr Kernels kernels_##NAME{kick_##NAME, kinematics_##NAME, update_##NAME,                \
+                                     mean_stress_##NAME, tensors_forces_##NAME};
+
+MCAFRAC_KERNEL_SET(generic, )
+#if MCAFRAC_MULTI_ISA
+MCAFRAC_KERNEL_SET(avx2, __attribute__((target("avx2"))))
+MCAFRAC_KERNEL_SET(avx512, __attribute__((target("avx512f,avx512vl,avx512dq,avx512bw"))))
+#endif
+#undef MCAFRAC_KERNEL_SET
+
+/// Index 0 = generic (SSE2), 1 = AVX2, 2 = AVX-512.
+const Kernels& kernels(int index) {
+#if MCAFRAC_MULTI_ISA
+    if (index == 2)
+        return kernels_avx512;
+    if (index == 1)
+        return kernels_avx2;
+#endif
+    (void)index;
+    return kernels_generic;
+}
+
+/// The widest supported ISA not above `want` (VectorIsa::best: no limit).
+int isa_index(VectorIsa want) {
+    int limit = 2;
+    if (want == VectorIsa::best) {
+        if (const char* env = std::getenv("MCAFRAC_VECTOR_ISA")) {
+            const std::string_view v(env);
+            limit = v == "sse2" ? 0 : v == "avx2" ? 1 : 2;
+        }
+    } else {
+        limit = want == VectorIsa::sse2 ? 0 : want == VectorIsa::avx2 ? 1 : 2;
+    }
+#if MCAFRAC_MULTI_ISA
+    __builtin_cpu_init();
+    int have = 0;
+    if (__builtin_cpu_supports("avx2"))
+        have = 1;
+    if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+        __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw"))
+        have = 2;
+    return std::min(limit, have);
+#else
+    (void)limit;
+    return 0;
+#endif
+}
+
 } // namespace
 
 int FastPath::default_threads() {
@@ -56,9 +557,32 @@ void FastPath::set_threads(int threads) {
         thread_breaks_.resize(static_cast<std::size_t>(threads_));
 }
 
+void FastPath::set_vector_isa(VectorIsa isa) {
+    isa_index_ = isa_index(isa);
+    isa_ = isa_index_ == 2   ? VectorIsa::avx512
+           : isa_index_ == 1 ? VectorIsa::avx2
+                             : VectorIsa::sse2;
+}
+
+const char* FastPath::isa_name(VectorIsa isa) {
+    switch (isa) {
+    case VectorIsa::best:
+        return "best";
+    case VectorIsa::sse2:
+        return "sse2";
+    case VectorIsa::avx2:
+        return "avx2";
+    case VectorIsa::avx512:
+        return "avx512";
+    }
+    return "?";
+}
+
 void FastPath::build(const Model& model, const ElementStore& el, const PairStore& pr) {
     n_ = el.n;
     m_ = pr.m;
+    if (isa_ == VectorIsa::best)
+        set_vector_isa(VectorIsa::best);
     const std::size_t nm = model.law.size();
     if (nm * nm > 65536)
         throw std::invalid_argument("fast path: more than 256 materials");
@@ -96,7 +620,114 @@ void FastPath::build(const Model& model, const ElementStore& el, const PairStore
     wx_.assign(m_, 0.0);
     q_.assign(n_, 0.0);
     counts_.assign(m_, 0);
+    bonded_.assign(m_, 0);
     thread_breaks_.resize(static_cast<std::size_t>(threads_));
+    build_segments(el, pr);
+}
+
+void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
+    const int n = static_cast<int>(n_), m = static_cast<int>(m_);
+    const int shortest = use_runs_ ? min_run : std::numeric_limits<int>::max();
+    blocks_ = (n + block_elements - 1) / block_elements;
+    // Pairs belong to the block of their j (the larger element). Runs are cut where j crosses a
+    // block boundary; the pairs outside runs are listed per block in indexed_pairs_.
+    std::vector<std::vector<PairSegment>> runs(static_cast<std::size_t>(blocks_));
+    std::vector<std::vector<int>> loose(static_cast<std::size_t>(blocks_));
+    run_pairs_ = 0;
+    reach_ = 0;
+    for (int p = 0; p < m;) {
+        int q = p + 1;
+        while (q < m && pr.i[q] == pr.i[q - 1] + 1 && pr.j[q] == pr.j[q - 1] + 1 &&
+               pair_class_[q] == pair_class_[p])
+            ++q;
+        if (q - p >= shortest) {
+            for (int a = p; a < q;) {
+                const int jb = pr.j[a] / block_elements;
+                const int end = std::min(q, a + (jb + 1) * block_elements - pr.j[a]);
+                runs[jb].push_back({a, end - a, pr.i[a], pr.j[a], pair_class_[a]});
+                a = end;
+            }
+            run_pairs_ += static_cast<std::size_t>(q - p);
+        } else {
+            for (int a = p; a < q; ++a)
+                loose[pr.j[a] / block_elements].push_back(a);
+        }
+        for (int a = p; a < q; ++a)
+            reach_ = std::max(reach_, pr.j[a] - pr.i[a]);
+        p = q;
+    }
+    pair_segments_.clear();
+    indexed_pairs_.clear();
+    pair_block_.assign(static_cast<std::size_t>(blocks_) + 1, 0);
+    for (int b = 0; b < blocks_; ++b) {
+        pair_segments_.insert(pair_segments_.end(), runs[b].begin(), runs[b].end());
+        for (std::size_t k = 0; k < loose[b].size(); k += max_segment) {
+            const int len =
+                static_cast<int>(std::min<std::size_t>(max_segment, loose[b].size() - k));
+            pair_segments_.push_back({static_cast<int>(indexed_pairs_.size()), len, -1, -1, 0});
+            indexed_pairs_.insert(indexed_pairs_.end(), loose[b].begin() + static_cast<long>(k),
+                                  loose[b].begin() + static_cast<long>(k) + len);
+        }
+        pair_block_[b + 1] = static_cast<int>(pair_segments_.size());
+    }
+    // Element runs: consecutive elements of one block and one material whose slots continue by
+    // one pair.
+    element_segments_.clear();
+    element_block_.assign(static_cast<std::size_t>(blocks_) + 1, 0);
+    run_elements_ = 0;
+    auto degree = [&](int e) { return adj_begin_[e + 1] - adj_begin_[e]; };
+    auto continues = [&](int e) { // element e continues the run of e − 1
+        const int deg = degree(e);
+        if (e % block_elements == 0 || deg != degree(e - 1) || el.material[e] != el.material[e - 1])
+            return false;
+        for (int s = 0; s < deg; ++s)
+            if (adj_[adj_begin_[e] + s] != adj_[adj_begin_[e - 1] + s] + 2u)
+                return false;
+        return true;
+    };
+    for (int e = 0; e < n;) {
+        const int deg = degree(e);
+        int f = e + 1;
+        if (deg >= 1 && deg <= 6)
+            while (f < n && continues(f))
+                ++f;
+        const int len = f - e;
+        if (deg >= 1 && deg <= 6 && len >= shortest) {
+            ElementSegment s;
+            s.e0 = e;
+            s.len = len;
+            s.deg = deg;
+            s.material = el.material[e];
+            for (int k = 0; k < deg; ++k) {
+                const std::uint32_t code = adj_[adj_begin_[e] + k];
+                s.base[k] = static_cast<int>(code >> 1);
+                s.side = static_cast<std::uint8_t>(s.side | ((code & 1u) << k));
+            }
+            element_segments_.push_back(s);
+            run_elements_ += static_cast<std::size_t>(len);
+        } else if (!element_segments_.empty() && element_segments_.back().deg < 0 &&
+                   element_segments_.back().e0 + element_segments_.back().len == e &&
+                   e % block_elements != 0) {
+            element_segments_.back().len += len;
+        } else {
+            ElementSegment s;
+            s.e0 = e;
+            s.len = len;
+            element_segments_.push_back(s);
+        }
+        e = f;
+        if (e % block_elements == 0 || e == n)
+            element_block_[(e - 1) / block_elements + 1] =
+                static_cast<int>(element_segments_.size());
+    }
+}
+
+double FastPath::run_fraction_elements() const {
+    return n_ ? static_cast<double>(run_elements_) / static_cast<double>(n_) : 0.0;
+}
+
+double FastPath::run_fraction_pairs() const {
+    return m_ ? static_cast<double>(run_pairs_) / static_cast<double>(m_) : 0.0;
 }
 
 std::size_t FastPath::memory_bytes() const {
@@ -106,226 +737,269 @@ std::size_t FastPath::memory_bytes() const {
         class_constants_.capacity() * sizeof(PairConstants) +
         (inv_mass_.capacity() + inv_inertia_.capacity() + wx_.capacity() + q_.capacity()) *
             sizeof(double) +
-        counts_.capacity();
+        (counts_.capacity() + bonded_.capacity()) * sizeof(std::int64_t) +
+        pair_segments_.capacity() * sizeof(PairSegment) +
+        element_segments_.capacity() * sizeof(ElementSegment) +
+        (indexed_pairs_.capacity() + pair_block_.capacity() + element_block_.capacity()) *
+            sizeof(int);
     for (const auto& t : thread_breaks_)
         b += t.capacity() * sizeof(BreakEvent);
     return b;
 }
 
-void FastPath::kick_drift(ElementStore& el, double dt, double mass_damping) const {
+void FastPath::kick(ElementStore& el, double dt, double mass_damping, bool drift) const {
     const double h = 0.5 * dt;
-    const double keep = mass_damping > 0 ? std::exp(-mass_damping * h) : 1.0;
-    double* __restrict x = el.x.data();
-    double* __restrict y = el.y.data();
-    double* __restrict th = el.theta.data();
-    double* __restrict vx = el.vx.data();
-    double* __restrict vy = el.vy.data();
-    double* __restrict om = el.omega.data();
-    const double* __restrict fx = el.fx.data();
-    const double* __restrict fy = el.fy.data();
-    const double* __restrict tq = el.torque.data();
-    const double* __restrict im = inv_mass_.data();
-    const double* __restrict ij = inv_inertia_.data();
-#pragma omp parallel for schedule(dynamic, chunk(n_, threads_))                                    \
-    num_threads(threads_) if (parallel())
-    for (long e = 0; e < count(n_); ++e) {
-        vx[e] = ops::kick(vx[e], fx[e], im[e], h, keep);
-        vy[e] = ops::kick(vy[e], fy[e], im[e], h, keep);
-        om[e] = ops::kick(om[e], tq[e], ij[e], h, keep);
-        x[e] += dt * vx[e];
-        y[e] += dt * vy[e];
-        th[e] += dt * om[e];
-    }
+    const KickArgs k{el.x.data(),
+                     el.y.data(),
+                     el.theta.data(),
+                     el.vx.data(),
+                     el.vy.data(),
+                     el.omega.data(),
+                     el.fx.data(),
+                     el.fy.data(),
+                     el.torque.data(),
+                     inv_mass_.data(),
+                     inv_inertia_.data(),
+                     h,
+                     mass_damping > 0 ? std::exp(-mass_damping * h) : 1.0,
+                     dt};
+    const Kernels& K = kernels(isa_index_);
+    const long n = count(n_), block = 1024;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) if (parallel())
+    for (long b = 0; b < (n + block - 1) / block; ++b)
+        K.kick(k, b * block, std::min(n, (b + 1) * block), drift);
+}
+
+void FastPath::kick_drift(ElementStore& el, double dt, double mass_damping) const {
+    kick(el, dt, mass_damping, true);
 }
 
 void FastPath::half_kick(ElementStore& el, double dt, double mass_damping) const {
-    const double h = 0.5 * dt;
-    const double keep = mass_damping > 0 ? std::exp(-mass_damping * h) : 1.0;
-    double* __restrict vx = el.vx.data();
-    double* __restrict vy = el.vy.data();
-    double* __restrict om = el.omega.data();
-    const double* __restrict fx = el.fx.data();
-    const double* __restrict fy = el.fy.data();
-    const double* __restrict tq = el.torque.data();
-    const double* __restrict im = inv_mass_.data();
-    const double* __restrict ij = inv_inertia_.data();
-#pragma omp parallel for schedule(dynamic, chunk(n_, threads_))                                    \
-    num_threads(threads_) if (parallel())
-    for (long e = 0; e < count(n_); ++e) {
-        vx[e] = ops::kick(vx[e], fx[e], im[e], h, keep);
-        vy[e] = ops::kick(vy[e], fy[e], im[e], h, keep);
-        om[e] = ops::kick(om[e], tq[e], ij[e], h, keep);
+    kick(el, dt, mass_damping, false);
+}
+
+FastPath::KinArgs FastPath::kin_args(const Box& box, const Model& model, ElementStore& el,
+                                     PairStore& pr) {
+    return {pr.i.data(),
+            pr.j.data(),
+            el.x.data(),
+            el.y.data(),
+            el.theta.data(),
+            el.theta_old.data(),
+            el.vol.data(),
+            pr.r.data(),
+            pr.nx.data(),
+            pr.ny.data(),
+            pr.qi.data(),
+            pr.sigma.data(),
+            pr.bonded.data(),
+            bonded_.data(),
+            pr.dr.data(),
+            pr.dl.data(),
+            wx_.data(),
+            counts_.data(),
+            pair_class_.data(),
+            class_constants_.data(),
+            model.w,
+            &box,
+            indexed_pairs_.data()};
+}
+
+FastPath::UpdateArgs FastPath::update_args(const Model& model, double dt, const ElementStore& el,
+                                           PairStore& pr) {
+    return {pr.i.data(),          pr.j.data(),
+            el.a.data(),          pr.dr.data(),
+            pr.dl.data(),         pr.eta.data(),
+            bonded_.data(),       pr.sigma.data(),
+            pr.tau.data(),        pr.sigma_v.data(),
+            pr.tau_v.data(),      pr.qi.data(),
+            pair_class_.data(),   class_constants_.data(),
+            1.0 / (dt * model.d), model.friction,
+            indexed_pairs_.data()};
+}
+
+FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRule* rule,
+                                           ElementStore& el, const PairStore& pr) {
+    GatherArgs g{};
+    g.begin = adj_begin_.data();
+    g.adj = adj_.data();
+    g.material = el.material.data();
+    g.law = model.law.data();
+    g.w = model.w;
+    g.S = model.S;
+    g.wx = wx_.data();
+    g.counts = counts_.data();
+    g.th = el.theta.data();
+    g.th_old = el.theta_old.data();
+    g.vol = el.vol.data();
+    g.dvol = el.dvol.data();
+    g.a = el.a.data();
+    g.occ = el.occupancy.data();
+    g.bonded = bonded_.data();
+    g.sigma = pr.sigma.data();
+    g.tau = pr.tau.data();
+    g.sv = pr.sigma_v.data();
+    g.tv = pr.tau_v.data();
+    g.nx = pr.nx.data();
+    g.ny = pr.ny.data();
+    g.r = pr.r.data();
+    g.qi = pr.qi.data();
+    g.sxx = el.sxx.data();
+    g.syy = el.syy.data();
+    g.sxy = el.sxy.data();
+    g.szz = el.szz.data();
+    g.fx = el.fx.data();
+    g.fy = el.fy.data();
+    g.tq = el.torque.data();
+    g.q = q_.data();
+    if (rule) {
+        bound_ = von_mises_bound(*rule);
+        g.bound = bound_ > 0;
+        g.q_safe = bound_;
     }
+    return g;
 }
 
 void FastPath::kinematics(const Box& box, const Model& model, ElementStore& el, PairStore& pr) {
-    const int* __restrict pi = pr.i.data();
-    const int* __restrict pj = pr.j.data();
-    const double* __restrict x = el.x.data();
-    const double* __restrict y = el.y.data();
-    const double* __restrict th = el.theta.data();
-    const double* __restrict th_old = el.theta_old.data();
-    const double* __restrict vol = el.vol.data();
-    double* __restrict r = pr.r.data();
-    double* __restrict nx = pr.nx.data();
-    double* __restrict ny = pr.ny.data();
-    const double* __restrict qi = pr.qi.data();
-    const double* __restrict sigma = pr.sigma.data();
-    const std::uint8_t* __restrict bonded = pr.bonded.data();
-    double* __restrict dr = pr.dr.data();
-    double* __restrict dl = pr.dl.data();
-    double* __restrict wx = wx_.data();
-    std::uint8_t* __restrict counts = counts_.data();
-    const std::uint16_t* __restrict cls = pair_class_.data();
-    const PairConstants* __restrict table = class_constants_.data();
-    const double w = model.w;
+    const KinArgs k = kin_args(box, model, el, pr);
     const bool periodic = box.periodic_x || box.periodic_y;
-    // Scalar on purpose: vectorised variants (sqrt and 1/r in a separate vector loop, or the
-    // Δφ series in every lane with atan2 fixed up afterwards) measured slower on the reference
-    // machine (docs/performance.md).
-#pragma omp parallel for schedule(dynamic, chunk(m_, threads_))                                    \
-    num_threads(threads_) if (parallel())
-    for (long p = 0; p < count(m_); ++p) {
-        const int i = pi[p], j = pj[p];
-        double dx = x[j] - x[i], dy = y[j] - y[i];
-        if (periodic) {
-            const Vec2 d = box.delta({x[i], y[i]}, {x[j], y[j]});
-            dx = d.x;
-            dy = d.y;
-        }
-        const ops::PairMotion mo = ops::pair_motion(dx, dy, r[p], nx[p], ny[p], qi[p],
-                                                    th[i] - th_old[i], th[j] - th_old[j]);
-        dr[p] = mo.dr;
-        dl[p] = mo.dl;
-        r[p] = mo.r_new;
-        nx[p] = mo.nx;
-        ny[p] = mo.ny;
-        const PairConstants& c = table[cls[p]];
-        wx[p] = ops::predictor_term(mo.dr, sigma[p], vol[i], vol[j], c.inv_c, c.cl_i, c.cl_j, w);
-        counts[p] = ops::predictor_counts(mo.dr, sigma[p], bonded[p] != 0, c.inv_c);
-    }
+    const Kernels& K = kernels(isa_index_);
+    const PairSegment* seg = pair_segments_.data();
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) if (parallel())
+    for (long s = 0; s < count(pair_segments_.size()); ++s)
+        K.kinematics(k, seg[s], periodic);
 }
 
-void FastPath::mean_stress(const Model& model, ElementStore& el) const {
-    const int* __restrict begin = adj_begin_.data();
-    const std::uint32_t* __restrict adj = adj_.data();
-    const double* __restrict wx = wx_.data();
-    const std::uint8_t* __restrict counts = counts_.data();
-    const int* __restrict material = el.material.data();
-    const double* __restrict th = el.theta.data();
-    double* __restrict th_old = el.theta_old.data();
-    double* __restrict vol = el.vol.data();
-    double* __restrict dvol = el.dvol.data();
-    double* __restrict a = el.a.data();
-    double* __restrict occ = el.occupancy.data();
-    const LawConstants* __restrict law = model.law.data();
-    const double w = model.w;
-#pragma omp parallel for schedule(dynamic, chunk(n_, threads_))                                    \
-    num_threads(threads_) if (parallel())
-    for (long e = 0; e < count(n_); ++e) {
-        const LawConstants& l = law[material[e]];
-        double sum = 0.0, o = 0.0;
-        for (int k = begin[e]; k < begin[e + 1]; ++k) {
-            const std::uint32_t p = adj[k] >> 1;
-            if (counts[p]) {
-                sum += wx[p] * l.inv_two_g;
-                o += w;
-            }
-        }
-        ops::predictor_element(sum, o, l, vol[e], dvol[e], a[e]);
-        occ[e] = o;
-        th_old[e] = th[e];
-    }
+void FastPath::mean_stress(const Model& model, ElementStore& el, const PairStore& pr) {
+    const GatherArgs g = gather_args(model, nullptr, el, pr);
+    const Kernels& K = kernels(isa_index_);
+    const ElementSegment* seg = element_segments_.data();
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) if (parallel())
+    for (long s = 0; s < count(element_segments_.size()); ++s)
+        K.mean_stress(g, seg[s]);
 }
 
 void FastPath::pair_update(const Model& model, double dt, const ElementStore& el, PairStore& pr) {
-    const int* __restrict pi = pr.i.data();
-    const int* __restrict pj = pr.j.data();
-    const double* __restrict a = el.a.data();
-    const double* __restrict dr = pr.dr.data();
-    const double* __restrict dl = pr.dl.data();
-    const double* __restrict eta = pr.eta.data();
-    const std::uint8_t* __restrict bonded = pr.bonded.data();
-    double* __restrict sigma = pr.sigma.data();
-    double* __restrict tau = pr.tau.data();
-    double* __restrict sv = pr.sigma_v.data();
-    double* __restrict tv = pr.tau_v.data();
-    double* __restrict qi = pr.qi.data();
-    const std::uint16_t* __restrict cls = pair_class_.data();
-    const PairConstants* __restrict table = class_constants_.data();
-    const double visc_scale = 1.0 / (dt * model.d);
-    const double friction = model.friction;
-#pragma omp parallel for schedule(dynamic, chunk(m_, threads_))                                    \
-    num_threads(threads_) if (parallel())
-    for (long p = 0; p < count(m_); ++p)
-        ops::pair_stress_update(dr[p], dl[p], a[pi[p]], a[pj[p]], table[cls[p]], eta[p], visc_scale,
-                                friction, bonded[p] != 0, sigma[p], tau[p], sv[p], tv[p], qi[p]);
+    const UpdateArgs u = update_args(model, dt, el, pr);
+    const Kernels& K = kernels(isa_index_);
+    const PairSegment* seg = pair_segments_.data();
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) if (parallel())
+    for (long s = 0; s < count(pair_segments_.size()); ++s)
+        K.update(u, seg[s]);
 }
 
 void FastPath::tensors_forces(const Model& model, const FractureRule& rule, ElementStore& el,
                               const PairStore& pr) {
-    const int* __restrict begin = adj_begin_.data();
-    const std::uint32_t* __restrict adj = adj_.data();
-    const std::uint8_t* __restrict bonded = pr.bonded.data();
-    const double* __restrict sigma = pr.sigma.data();
-    const double* __restrict tau = pr.tau.data();
-    const double* __restrict sv = pr.sigma_v.data();
-    const double* __restrict tv = pr.tau_v.data();
-    const double* __restrict nx = pr.nx.data();
-    const double* __restrict ny = pr.ny.data();
-    const double* __restrict r = pr.r.data();
-    const double* __restrict qi = pr.qi.data();
-    const int* __restrict material = el.material.data();
-    double* __restrict sxx = el.sxx.data();
-    double* __restrict syy = el.syy.data();
-    double* __restrict sxy = el.sxy.data();
-    double* __restrict szz = el.szz.data();
-    double* __restrict fx = el.fx.data();
-    double* __restrict fy = el.fy.data();
-    double* __restrict tq = el.torque.data();
-    double* __restrict q = q_.data();
-    const LawConstants* __restrict law = model.law.data();
-    const double w = model.w, S = model.S;
-    bound_ = von_mises_bound(rule);
-    const bool bound = bound_ > 0;
-    const double q_safe = bound_;
+    const GatherArgs g = gather_args(model, &rule, el, pr);
+    const Kernels& K = kernels(isa_index_);
+    const ElementSegment* seg = element_segments_.data();
     bool hot = false;
-#pragma omp parallel for schedule(dynamic, chunk(n_, threads_)) reduction(||                       \
-                                                                          : hot)                   \
+#pragma omp parallel for schedule(dynamic, 1) reduction(||                                         \
+                                                        : hot)                                     \
     num_threads(threads_) if (parallel())
-    for (long e = 0; e < count(n_); ++e) {
-        double xx = 0.0, yy = 0.0, xy = 0.0, sx = 0.0, sy = 0.0, sm = 0.0;
-        for (int k = begin[e]; k < begin[e + 1]; ++k) {
-            const std::uint32_t code = adj[k], p = code >> 1;
-            if (!ops::face_active(bonded[p] != 0, sigma[p]))
-                continue;
-            const ops::FaceTensor t = ops::face_tensor(sigma[p], tau[p], nx[p], ny[p], w);
-            xx += t.xx;
-            yy += t.yy;
-            xy += t.xy;
-            const ops::FaceForce f =
-                ops::face_force(sigma[p], sv[p], tau[p], tv[p], nx[p], ny[p], S);
-            if (code & 1u) { // e is j: −F, lever arm q_j = r − q_i
-                sx -= f.fx;
-                sy -= f.fy;
-                sm += (r[p] - qi[p]) * f.ft;
-            } else {
-                sx += f.fx;
-                sy += f.fy;
-                sm += qi[p] * f.ft;
+    for (long s = 0; s < count(element_segments_.size()); ++s)
+        hot = K.tensors_forces(g, seg[s]) || hot;
+    any_hot_ = hot;
+}
+
+void FastPath::sweep(const Box& box, const Model& model, double dt, const FractureRule& rule,
+                     ElementStore& el, PairStore& pr) {
+    // Block b's kinematics (K) needs only the positions. Its mean-stress gather (M) needs K of
+    // the pairs of its elements, whose j lie in blocks b .. b + L (L = ⌈reach/block⌉); its pair
+    // update (U) needs M of the elements of its pairs, in blocks b − L .. b; its tensors and
+    // forces (F) need U of blocks b .. b + L. One pass k = 0, 1, … does K(k), M(k − L),
+    // U(k − L), F(k − 2L): the data of a step is read from memory about once and reused from
+    // the cache. With threads, the blocks are cut into regions that threads sweep in parallel
+    // (dynamic schedule); the blocks whose dependencies cross a region boundary are done after
+    // the sweep, phase by phase, between barriers. Every item is computed from the same inputs
+    // as in the phase-by-phase loops, so the results are the same.
+    const KinArgs k = kin_args(box, model, el, pr);
+    const UpdateArgs u = update_args(model, dt, el, pr);
+    const GatherArgs g = gather_args(model, &rule, el, pr);
+    const bool periodic = box.periodic_x || box.periodic_y;
+    const Kernels& K = kernels(isa_index_);
+    const PairSegment* pseg = pair_segments_.data();
+    const ElementSegment* eseg = element_segments_.data();
+    const int* pblk = pair_block_.data();
+    const int* eblk = element_block_.data();
+    const int nb = blocks_;
+    const int L = (reach_ + block_elements - 1) / block_elements;
+    const bool par = parallel();
+    // Regions: 1 without threads, else about 4 per thread of at least 4L + 4 blocks.
+    int regions = 1;
+    if (par)
+        regions = std::max(1, std::min(4 * threads_, nb / (4 * L + 4)));
+    auto region_begin = [&](int r) {
+        return static_cast<int>(static_cast<long>(nb) * r / regions);
+    };
+    auto do_k = [&](int b) {
+        for (int s = pblk[b]; s < pblk[b + 1]; ++s)
+            K.kinematics(k, pseg[s], periodic);
+    };
+    auto do_m = [&](int b) {
+        for (int s = eblk[b]; s < eblk[b + 1]; ++s)
+            K.mean_stress(g, eseg[s]);
+    };
+    auto do_u = [&](int b) {
+        for (int s = pblk[b]; s < pblk[b + 1]; ++s)
+            K.update(u, pseg[s]);
+    };
+    auto do_f = [&](int b) {
+        bool hot = false;
+        for (int s = eblk[b]; s < eblk[b + 1]; ++s)
+            hot = K.tensors_forces(g, eseg[s]) || hot;
+        return hot;
+    };
+    // Which items of region [S, E) its own sweep can do (the others wait for the barriers).
+    struct Region {
+        int S, E, nb, L;
+        bool m_ok(int b) const { return b + L < E || E == nb; }
+        bool low_ok(int b) const { return b - L >= S || S == 0; }
+        bool u_ok(int b) const { return m_ok(b) && low_ok(b); }
+        bool f_ok(int b) const { return low_ok(b) && m_ok(std::min(b + L, nb - 1)); }
+    };
+    bool hot = false;
+#pragma omp parallel num_threads(threads_) if (par)
+    {
+#pragma omp for schedule(dynamic, 1) reduction(|| : hot)
+        for (int r = 0; r < regions; ++r) {
+            const Region R{region_begin(r), region_begin(r + 1), nb, L};
+            for (int kb = R.S; kb < R.E + 2 * L; ++kb) {
+                if (kb < R.E)
+                    do_k(kb);
+                const int b1 = kb - L, b2 = kb - 2 * L;
+                if (b1 >= R.S && b1 < R.E) {
+                    if (R.m_ok(b1))
+                        do_m(b1);
+                    if (R.u_ok(b1))
+                        do_u(b1);
+                }
+                if (b2 >= R.S && b2 < R.E && R.f_ok(b2))
+                    hot = do_f(b2) || hot;
             }
         }
-        const double zz = law[material[e]].zz_factor * (xx + yy);
-        sxx[e] = xx;
-        syy[e] = yy;
-        sxy[e] = xy;
-        szz[e] = zz;
-        fx[e] = sx;
-        fy[e] = sy;
-        tq[e] = sm;
-        if (bound) {
-            q[e] = ops::von_mises_sq(xx, yy, xy, zz);
-            hot = hot || !(q[e] < q_safe); // NaN counts as hot
+        if (regions > 1) {
+#pragma omp for schedule(dynamic, 1)
+            for (int r = 0; r < regions; ++r) {
+                const Region R{region_begin(r), region_begin(r + 1), nb, L};
+                for (int b = R.S; b < R.E; ++b)
+                    if (!R.m_ok(b))
+                        do_m(b);
+            }
+#pragma omp for schedule(dynamic, 1)
+            for (int r = 0; r < regions; ++r) {
+                const Region R{region_begin(r), region_begin(r + 1), nb, L};
+                for (int b = R.S; b < R.E; ++b)
+                    if (!R.u_ok(b))
+                        do_u(b);
+            }
+#pragma omp for schedule(dynamic, 1) reduction(|| : hot)
+            for (int r = 0; r < regions; ++r) {
+                const Region R{region_begin(r), region_begin(r + 1), nb, L};
+                for (int b = R.S; b < R.E; ++b)
+                    if (!R.f_ok(b))
+                        hot = do_f(b) || hot;
+            }
         }
     }
     any_hot_ = hot;

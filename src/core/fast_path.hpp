@@ -1,9 +1,17 @@
 // The fast path of one time step (ARCHITECTURE.md "Performance", docs/performance.md): the same
 // phases as the reference loops of phases.cpp, on the same stores, but
 //  - the phases that scatter into elements in the reference (mean-stress predictor, element
-//    tensors, forces) are per-element gathers through a compact adjacency (for each element its
-//    incident pairs in ascending pair order, with a side flag), so each element sum is built by
-//    one thread, in the order in which the reference adds the same terms;
+//    tensors, forces) are per-element gathers, so each element sum is built by one thread, in
+//    the order in which the reference adds the same terms (ascending pair order);
+//  - the loops run over segments found once by build(): a pair *run* is a range of pairs with
+//    consecutive i, consecutive j and one material class (build_lattice orders the pairs by
+//    direction, row and column, so a body row gives one run per direction); an element *run* is
+//    a range of consecutive elements of one material whose k-th incident pairs (ascending pair
+//    order) are consecutive too, for k = 1..deg ≤ 6 (the interior of a body row). In a run every
+//    access is unit-stride, the stencil gathers have fixed slots, and the loops are vector loops
+//    (AVX-512, AVX2 or SSE2, chosen at run time, see VectorIsa). Pairs and elements outside runs
+//    (body edges, periodic boxes, any other topology) form *indexed* segments that go through
+//    the pair indices and a compact adjacency (CSR), as before;
 //  - per-pair constants come from a small table indexed by the pair's material class, masses and
 //    inertias are stored as reciprocals, so the loops multiply instead of dividing;
 //  - the kinematics loop also commits r, n and computes the predictor's face terms, the
@@ -12,13 +20,17 @@
 //  - with the von Mises criterion the gather also stores q = σ_eq² per element: q of the pair
 //    tensor is at most the mean of its elements' q, so pairs well below the threshold (all of
 //    them when no element is near it) are skipped without changing the list of breaks;
-//  - every loop is an OpenMP `for`, dynamically scheduled in chunks (the results do not depend
-//    on which thread computes an item); break events are collected per thread and sorted by pair.
-// All the arithmetic is that of step_ops.hpp, which the reference loops call too: the two paths
-// are bit-identical, for any number of threads (tests/unit/test_fast_path.cpp).
+//  - every loop is an OpenMP `for` over segments or chunks, dynamically scheduled (the results
+//    do not depend on which thread computes an item); break events are collected per thread and
+//    sorted by pair.
+// All the arithmetic is that of step_ops.hpp, which the reference loops call too; a skipped face
+// is added as +0.0 in the vector loops, which leaves a sum bit for bit unchanged (a sum that
+// starts at +0.0 is never −0.0). The two paths are bit-identical, for any number of threads and
+// any VectorIsa (tests/unit/test_fast_path.cpp). The library is built with -ffp-contract=off so
+// that no ISA variant fuses a multiply-add.
 //
-// Nothing is allocated and no virtual function is called inside a step (the per-thread break
-// buffers grow only when more pairs break in one step than ever before).
+// Nothing is allocated and no virtual call is made inside a step (the per-thread break buffers
+// grow only when more pairs break in one step than ever before).
 #pragma once
 
 #include "core/criteria.hpp"
@@ -31,6 +43,11 @@
 #include <vector>
 
 namespace mcafrac {
+
+/// Instruction set of the fast path's vector loops. `best` picks the widest one the CPU supports
+/// (or the environment variable MCAFRAC_VECTOR_ISA = sse2 | avx2 | avx512); results are the
+/// same for all of them.
+enum class VectorIsa { best, sse2, avx2, avx512 };
 
 class FastPath {
 public:
@@ -46,17 +63,33 @@ public:
     /// Pair kinematics; commits r, n; computes the predictor's face terms (phase kinematics).
     void kinematics(const Box& box, const Model& model, ElementStore& el, PairStore& pr);
     /// Predictor gather: ϑ, Δϑ, a, occupancy; θ_old = θ (phase mean_stress).
-    void mean_stress(const Model& model, ElementStore& el) const;
+    void mean_stress(const Model& model, ElementStore& el, const PairStore& pr);
     /// Pair stress update and viscous parts (phase pair_update).
     void pair_update(const Model& model, double dt, const ElementStore& el, PairStore& pr);
     /// Element tensors and forces in one gather (phases tensors and forces); with the von Mises
     /// criterion it also stores q = σ_eq² per element for the bound used by criteria().
     void tensors_forces(const Model& model, const FractureRule& rule, ElementStore& el,
                         const PairStore& pr);
+    /// kinematics, mean_stress, pair_update and tensors_forces fused in one sweep over blocks
+    /// of elements (fast_path.cpp); the same results as the four calls.
+    void sweep(const Box& box, const Model& model, double dt, const FractureRule& rule,
+               ElementStore& el, PairStore& pr);
     /// Criteria of every bonded pair that may break; appends the pairs with f ≥ 1 to `out` in
     /// pair order (phase criteria). Call after tensors_forces.
     void criteria(const FractureRule& rule, const ElementStore& el, const PairStore& pr,
                   std::vector<BreakEvent>& out);
+
+    /// Selects the vector instruction set (VectorIsa::best by default); an ISA the CPU lacks
+    /// falls back to the best one it has.
+    void set_vector_isa(VectorIsa isa);
+    VectorIsa vector_isa() const { return isa_; }
+    static const char* isa_name(VectorIsa isa);
+    /// With false, build() puts every pair and element in indexed segments (the CSR loops only);
+    /// for tests and comparisons. Takes effect at the next build().
+    void set_runs(bool on) { use_runs_ = on; }
+    /// Share of elements and of pairs in runs (the rest goes through indexed segments).
+    double run_fraction_elements() const;
+    double run_fraction_pairs() const;
 
     /// Bytes held by the fast path's own arrays (capacities).
     std::size_t memory_bytes() const;
@@ -72,8 +105,48 @@ public:
     /// cores (studies, ctest -j) must not each start a thread per core.
     static int default_threads();
 
+    /// Kernel arguments (defined in fast_path.cpp).
+    struct KickArgs;
+    struct KinArgs;
+    struct UpdateArgs;
+    struct GatherArgs;
+    /// A range of pairs: a run (pairs p0 .. p0 + len − 1 with i = i0 + t, j = j0 + t, one class)
+    /// or, when i0 < 0, indexed: the pairs indexed_pairs_[p0 .. p0 + len − 1], through pr.i, pr.j.
+    struct PairSegment {
+        int p0 = 0, len = 0;
+        int i0 = -1, j0 = -1; ///< i0 < 0: indexed
+        int cls = 0;
+    };
+    /// A range of elements: a run (slot k of element e0 + t is pair base[k] + t, e is j in it
+    /// when bit k of `side` is set, slots k ≥ deg unused) or indexed (CSR adjacency).
+    struct ElementSegment {
+        int e0 = 0, len = 0;
+        int deg = -1; ///< −1: indexed
+        int material = 0;
+        std::uint8_t side = 0;
+        int base[6] = {};
+    };
+
 private:
     bool parallel() const { return threads_ > 1 && n_ >= parallel_min_; }
+    void kick(ElementStore& el, double dt, double mass_damping, bool drift) const;
+    KinArgs kin_args(const Box& box, const Model& model, ElementStore& el, PairStore& pr);
+    UpdateArgs update_args(const Model& model, double dt, const ElementStore& el, PairStore& pr);
+    GatherArgs gather_args(const Model& model, const FractureRule* rule, ElementStore& el,
+                           const PairStore& pr);
+    void build_segments(const ElementStore& el, const PairStore& pr);
+    VectorIsa isa_ = VectorIsa::best;
+    int isa_index_ = 0;
+    // Segments by block of block_elements elements (a pair belongs to the block of its j):
+    // block b owns pair_segments_[pair_block_[b] .. pair_block_[b+1]) and likewise elements.
+    std::vector<PairSegment> pair_segments_;
+    std::vector<ElementSegment> element_segments_;
+    std::vector<int> indexed_pairs_; ///< the pairs of indexed segments, by block
+    std::vector<int> pair_block_, element_block_;
+    int blocks_ = 0;
+    int reach_ = 0; ///< largest j − i of a pair
+    bool use_runs_ = true;
+    std::size_t run_pairs_ = 0, run_elements_ = 0;
     std::size_t n_ = 0, m_ = 0;
     std::size_t parallel_min_ = default_parallel_min_elements;
     int threads_ = default_threads();
@@ -84,7 +157,9 @@ private:
     std::vector<double> inv_mass_, inv_inertia_;
     // Predictor face terms of this step: w·X and whether the face counts.
     std::vector<double> wx_;
-    std::vector<std::uint8_t> counts_;
+    std::vector<std::int64_t> counts_;
+    // pr.bonded as 64-bit integers, copied by kinematics() for the step's vector loops.
+    std::vector<std::int64_t> bonded_;
     std::vector<std::vector<BreakEvent>> thread_breaks_;
     // von Mises bound: (0.99 Y)² (0 when not used), q per element, any element at or above it.
     static double von_mises_bound(const FractureRule& rule);

@@ -41,6 +41,8 @@ Simulation::Simulation(Lattice lattice, Model model, double dt)
         if (std::string_view(env) == "reference")
             path = StepPath::reference;
     set_step_path(path);
+    if (const char* env = std::getenv("MCAFRAC_FUSED"))
+        fused_ = std::string_view(env) != "0";
     fast_.build(model_, el, pr);
 }
 
@@ -104,11 +106,17 @@ void Simulation::compute_forces() {
         evaluate_criteria(fracture_, el, pr, breaks_);
         timers_.start(Phase::forces);
         pair_forces(model_, el, pr);
+    } else if (fused_) {
+        // Phases kinematics to forces in one sweep, timed together (Phase::fused).
+        timers_.start(Phase::fused);
+        fast_.sweep(lattice_.box, model_, dt_, fracture_, el, pr);
+        timers_.start(Phase::criteria);
+        fast_.criteria(fracture_, el, pr, breaks_);
     } else {
         timers_.start(Phase::kinematics);
         fast_.kinematics(lattice_.box, model_, el, pr);
         timers_.start(Phase::mean_stress);
-        fast_.mean_stress(model_, el);
+        fast_.mean_stress(model_, el, pr);
         timers_.start(Phase::pair_update);
         fast_.pair_update(model_, dt_, el, pr);
         // One gather computes the element tensors and the forces: its time is under `forces`.

@@ -68,6 +68,22 @@ public:
     /// FastPath::default_parallel_min_elements); results do not depend on it.
     void set_parallel_threshold(std::size_t elements) { fast_.set_parallel_min_elements(elements); }
     std::size_t parallel_threshold() const { return fast_.parallel_min_elements(); }
+    /// The fast path runs phases kinematics to forces as one fused sweep (default; timed as
+    /// Phase::fused) or phase by phase (false, or the environment variable MCAFRAC_FUSED=0; each
+    /// phase timed on its own). Results do not depend on it.
+    void set_fused(bool fused) { fused_ = fused; }
+    bool fused() const { return fused_; }
+    /// Vector instruction set of the fast path (VectorIsa::best by default, or the environment
+    /// variable MCAFRAC_VECTOR_ISA); results do not depend on it.
+    void set_vector_isa(VectorIsa isa) { fast_.set_vector_isa(isa); }
+    /// With false, the fast path uses its indexed (CSR) loops only, not the unit-stride runs
+    /// (for tests and comparisons; the results are the same).
+    void set_fast_runs(bool on) {
+        fast_.set_runs(on);
+        fast_.build(model_, el, pr);
+    }
+    /// The fast path (for its statistics: vector_isa(), run_fraction_elements(), …).
+    const FastPath& fast_path() const { return fast_; }
     /// Rebuilds the fast path's cached topology and constants. Needed only after changing
     /// el.mass, el.inertia, el.material or the pair list by hand; the state (positions,
     /// velocities, angles, stresses, bonded flags, …) is read from the stores at every step.
@@ -116,6 +132,7 @@ private:
     long steps_ = 0;
     PhaseTimers timers_;
     StepPath path_ = StepPath::fast;
+    bool fused_ = true;
     FastPath fast_;
 };
 

@@ -41,28 +41,42 @@ struct PairMotion {
     double r_new = 0; ///< new centre distance (m)
     double nx = 0;    ///< new unit normal
     double ny = 0;
+    bool small = true; ///< Δφ came from the series (small_angle_ok); else the caller needs atan2
 };
 
-/// (dx, dy) = x_j − x_i now, r_new = √(dx² + dy²) and inv = 1/r_new; r, (nx0, ny0), qi the
-/// committed geometry; dth_k = θ_k − θ_old,k.
-inline PairMotion pair_motion(double dx, double dy, double r_new, double inv, double r, double nx0,
-                              double ny0, double qi, double dth_i, double dth_j) {
+/// Δl from the axis rotation Δφ and the element rotations.
+inline double pair_slip(double r, double r_new, double dphi, double qi, double dth_i,
+                        double dth_j) {
+    const double qj = r - qi;
+    return 0.5 * (r + r_new) * dphi - (qi * dth_i + qj * dth_j);
+}
+
+/// (dx, dy) = x_j − x_i now; r, (nx0, ny0), qi the committed geometry; dth_k = θ_k − θ_old,k.
+/// Δφ by the series only, without a branch or a call (vector loops): when `small` is false the
+/// returned dl is not the model's and the caller recomputes it with pair_motion.
+inline PairMotion pair_motion_series(double dx, double dy, double r, double nx0, double ny0,
+                                     double qi, double dth_i, double dth_j) {
     PairMotion m;
-    m.r_new = r_new;
+    m.r_new = std::sqrt(dx * dx + dy * dy);
+    const double inv = 1.0 / m.r_new;
     m.nx = dx * inv;
     m.ny = dy * inv;
     // Rotation of the pair axis from the old normal to the new one.
-    const double dphi = small_angle(nx0 * m.ny - ny0 * m.nx, nx0 * m.nx + ny0 * m.ny);
-    const double qj = r - qi;
+    const double s = nx0 * m.ny - ny0 * m.nx, c = nx0 * m.nx + ny0 * m.ny;
+    m.small = small_angle_ok(s, c);
     m.dr = m.r_new - r;
-    m.dl = 0.5 * (r + m.r_new) * dphi - (qi * dth_i + qj * dth_j);
+    m.dl = pair_slip(r, m.r_new, small_angle_series(s), qi, dth_i, dth_j);
     return m;
 }
-/// The same, computing r_new and 1/r_new.
+/// The same with the exact Δφ (atan2 beyond the series' range).
 inline PairMotion pair_motion(double dx, double dy, double r, double nx0, double ny0, double qi,
                               double dth_i, double dth_j) {
-    const double r_new = std::sqrt(dx * dx + dy * dy);
-    return pair_motion(dx, dy, r_new, 1.0 / r_new, r, nx0, ny0, qi, dth_i, dth_j);
+    PairMotion m = pair_motion_series(dx, dy, r, nx0, ny0, qi, dth_i, dth_j);
+    if (!m.small) {
+        const double s = nx0 * m.ny - ny0 * m.nx, c = nx0 * m.nx + ny0 * m.ny;
+        m.dl = pair_slip(r, m.r_new, std::atan2(s, c), qi, dth_i, dth_j);
+    }
+    return m;
 }
 
 /// Mean-stress predictor, one face (docs/model.md §5.3): the face counts unless it is unbonded
@@ -80,39 +94,46 @@ inline double predictor_term(double dr, double sigma, double vol_i, double vol_j
 }
 
 /// Mean-stress predictor, one element: ϑ_new = Θ/(1 + f_free λ/(2G)), f_free = max(0, 2 − o)
-/// (traction-free missing or open faces); Δϑ = ϑ_new − ϑ, a = λ Δϑ, ϑ ← ϑ_new. The division is
-/// skipped when the denominator is exactly 1 (x/1 = x, so the result is the same).
+/// (traction-free missing or open faces); Δϑ = ϑ_new − ϑ, a = λ Δϑ, ϑ ← ϑ_new. The
+/// result of the division is not used when the denominator is exactly 1 (x/1 = x anyway).
 inline void predictor_element(double theta_sum, double occupancy, const LawConstants& l,
                               double& vol, double& dvol, double& a) {
     const double f_free = std::max(0.0, 2.0 - occupancy);
     const double denom = 1.0 + f_free * l.lambda_over_two_g;
-    const double vol_new = denom == 1.0 ? theta_sum : theta_sum / denom;
+    const double quotient = theta_sum / denom; // computed always: no branch in vector loops
+    const double vol_new = denom == 1.0 ? theta_sum : quotient;
     dvol = vol_new - vol;
     a = l.lambda_eff * dvol;
     vol = vol_new;
 }
 
 /// Pair stress update (docs/model.md §5.2, §10) and viscous parts: `bonded` pairs add Δσ, Δτ;
-/// unbonded ones follow the contact law on their virtual state. visc_scale = 1/(Δt d), so that
-/// σ_v = η Δr/(Δt d) and τ_v = η Δl/(Δt d) on active faces. Updates σ, τ, σ_v, τ_v and q_i.
+/// unbonded ones follow the contact law on their virtual state (ContactLaw::update, written here
+/// with selects instead of branches so that vector loops can use it; same results). visc_scale =
+/// 1/(Δt d), so that σ_v = η Δr/(Δt d) and τ_v = η Δl/(Δt d) on active faces. Updates σ, τ, σ_v,
+/// τ_v and q_i; every output is written exactly once.
 inline void pair_stress_update(double dr, double dl, double ai, double aj, const PairConstants& k,
                                double eta, double visc_scale, double friction, bool bonded,
                                double& sigma, double& tau, double& sigma_v, double& tau_v,
                                double& qi) {
     const BondedLaw inc = BondedLaw::evaluate(dr, dl, k.ci, k.cj, k.inv_c, ai, aj);
-    bool active = true;
-    if (bonded) {
-        sigma += inc.d_sigma;
-        tau += inc.d_tau;
-    } else {
-        active = ContactLaw::update(sigma, tau, inc.d_sigma, inc.d_tau, friction);
-    }
-    const double visc = active ? eta * visc_scale : 0.0;
-    sigma_v = visc * dr;
-    tau_v = visc * dl;
+    const double s = sigma + inc.d_sigma;
+    const double t = tau + inc.d_tau;
+    // Contact: open (σ* ≥ 0) → τ* = 0; closed → τ* clamped to ±μ|σ*|, as std::clamp does it
+    // (min(max(t, −cap), cap)).
+    const double cap = friction * -s;
+    const double t_low = t < -cap ? -cap : t;
+    const double t_closed = cap < t_low ? cap : t_low;
+    const bool open = s >= 0.0;
+    const bool active = bonded || !open;
+    const double eta_scaled = eta * visc_scale; // computed always: no branch in vector loops
+    const double visc = active ? eta_scaled : 0.0;
+    const double sv = visc * dr;
+    sigma = s;
+    tau = bonded ? t : (open ? 0.0 : t_closed);
     // A contact never pulls: the viscous part may not turn its compression into tension.
-    if (!bonded)
-        sigma_v = std::min(sigma_v, -sigma);
+    sigma_v = bonded ? sv : std::min(sv, -s);
+    tau_v = visc * dl;
     qi += inc.d_qi;
 }
 

@@ -16,12 +16,13 @@ enum class Phase {
     criteria,    ///< fracture criteria
     forces,      ///< forces and torques
     kick_bc,     ///< second half kick, imposed velocities
+    fused,       ///< fast path's fused sweep: kinematics, mean_stress, pair_update, tensors, forces
     count
 };
 
 constexpr std::array<std::string_view, static_cast<int>(Phase::count)> phase_names{
-    "kick_drift", "kinematics", "mean_stress", "pair_update",
-    "tensors",    "criteria",   "forces",      "kick_bc"};
+    "kick_drift", "kinematics", "mean_stress", "pair_update", "tensors",
+    "criteria",   "forces",     "kick_bc",     "fused"};
 
 class PhaseTimers {
 public:

@@ -229,7 +229,109 @@ TEST(FastPath, SwitchingPathsMidRunChangesNothing) {
     expect_bit_identical(a, b);
 }
 
+// ---- The structured layout (runs), the fused sweep and the vector instruction sets ----
+
+TEST(StructuredLayout, PairsAreOrderedByDirectionRowAndColumn) {
+    // Within a body row, consecutive pairs of one direction have consecutive i and j.
+    const Lattice lat = build_lattice(block_sample(1e-3, 20e-3, 10e-3));
+    std::size_t steps = 0, unit = 0;
+    for (std::size_t p = 1; p < lat.pair.size(); ++p) {
+        ++steps;
+        unit +=
+            lat.pair[p][0] == lat.pair[p - 1][0] + 1 && lat.pair[p][1] == lat.pair[p - 1][1] + 1;
+    }
+    EXPECT_GT(static_cast<double>(unit), 0.85 * static_cast<double>(steps));
+    // First all E pairs (same row), then the two upward directions.
+    const std::size_t n = lat.elements();
+    const std::size_t rows = static_cast<std::size_t>(lat.rows_in_body(0));
+    const std::size_t east = n - rows;
+    for (std::size_t p = 0; p < lat.pair.size(); ++p) {
+        const bool same_row = lat.row[lat.pair[p][0]] == lat.row[lat.pair[p][1]];
+        EXPECT_EQ(same_row, p < east) << p;
+    }
+}
+
+TEST(StructuredLayout, PunchIsMostlyRuns) {
+    const Simulation sim = punch(1e-3, 30e-3, 15e-3, StepPath::fast);
+    EXPECT_GT(sim.fast_path().run_fraction_elements(), 0.75);
+    EXPECT_GT(sim.fast_path().run_fraction_pairs(), 0.9);
+}
+
+TEST(StructuredLayout, RunsAndCsrBitIdenticalWithBreaks) {
+    std::vector<Simulation> runs;
+    for (const bool structured : {true, false}) {
+        Simulation sim = punch(1e-3, 30e-3, 15e-3, StepPath::fast);
+        sim.set_fast_runs(structured);
+        EXPECT_EQ(sim.fast_path().run_fraction_pairs() > 0, structured);
+        run(sim, 1500);
+        runs.push_back(std::move(sim));
+    }
+    EXPECT_GT(runs[0].broken_pairs(), 0);
+    expect_bit_identical(runs[0], runs[1]);
+}
+
+TEST(StructuredLayout, PeriodicBoxUsesIndexedKinematics) {
+    // Periodic images: pairs across the boundary are not in runs, and the kinematics of every
+    // pair goes through the minimum image (FastPath::kinematics falls back to the indexed loop).
+    Simulation fast = periodic_box(StepPath::fast);
+    EXPECT_LT(fast.fast_path().run_fraction_pairs(), 1.0);
+    Simulation csr = periodic_box(StepPath::fast);
+    csr.set_fast_runs(false);
+    run(fast, 300);
+    run(csr, 300);
+    expect_bit_identical(fast, csr);
+}
+
+TEST(StructuredLayout, FusedSweepBitIdenticalToPhases) {
+    std::vector<Simulation> runs;
+    for (const bool fused : {true, false}) {
+        Simulation sim = punch(1e-3, 30e-3, 15e-3, StepPath::fast);
+        sim.set_fused(fused);
+        run(sim, 1500);
+        EXPECT_EQ(sim.timers().seconds(Phase::fused) > 0, fused);
+        EXPECT_EQ(sim.timers().seconds(Phase::kinematics) > 0, !fused);
+        runs.push_back(std::move(sim));
+    }
+    expect_bit_identical(runs[0], runs[1]);
+}
+
+TEST(StructuredLayout, EveryVectorIsaBitIdentical) {
+    // ISAs the CPU lacks fall back to the best one it has (then the comparison is trivial).
+    std::vector<Simulation> runs;
+    for (const VectorIsa isa : {VectorIsa::sse2, VectorIsa::avx2, VectorIsa::avx512}) {
+        Simulation sim = punch(1e-3, 30e-3, 15e-3, StepPath::fast);
+        sim.set_vector_isa(isa);
+        run(sim, 1500);
+        runs.push_back(std::move(sim));
+    }
+    EXPECT_EQ(runs[0].fast_path().vector_isa(), VectorIsa::sse2);
+    EXPECT_GT(runs[0].broken_pairs(), 0);
+    expect_bit_identical(runs[0], runs[1]);
+    expect_bit_identical(runs[0], runs[2]);
+}
+
 #ifdef _OPENMP
+TEST(StructuredLayout, FusedSweepOnThreadsWithRegions) {
+    // A punch of about 9,000 elements (35 blocks of the sweep, so 2 threads cut it into 4
+    // regions whose boundary blocks are done after the sweep), threads from 0 elements up,
+    // pulled fast enough to break bonds; 1 and 2 threads and the phase-by-phase loops agree bit
+    // for bit, and with the reference path.
+    std::vector<Simulation> runs;
+    for (const int variant : {0, 1, 2, 3}) {
+        Simulation sim =
+            punch(0.5e-3, 60e-3, 30e-3, variant == 3 ? StepPath::reference : StepPath::fast);
+        sim.set_threads(variant == 0 ? 1 : 2);
+        sim.set_parallel_threshold(0);
+        sim.set_fused(variant != 2);
+        run(sim, 400);
+        runs.push_back(std::move(sim));
+    }
+    EXPECT_GT(runs[0].broken_pairs(), 0);
+    expect_bit_identical(runs[0], runs[1]);
+    expect_bit_identical(runs[0], runs[2]);
+    expect_bit_identical(runs[0], runs[3]);
+}
+
 TEST(FastPath, OneThreadByDefault) {
     // Unless OMP_NUM_THREADS asks for more (several processes often share the cores).
     const Simulation sim = periodic_box(StepPath::fast);
