@@ -1,7 +1,7 @@
 // mcafrac-bench: cost of one MCA time step on a bonded hexagonal block (docs/performance.md).
 //
 //   mcafrac-bench [--sizes 10000,100000,1000000] [--threads 1,2] [--steps N] [--repeats R]
-//                 [--warmup W] [--path fast|reference] [--json FILE]
+//                 [--warmup W] [--path fast|reference] [--phased] [--json FILE]
 //
 // For each size N a square block of about N elements (d = 1 mm, steel, plane strain, ζ = 0.1)
 // is built: bottom row fixed in x and y, top row pulled up at 0.05 m/s from the first step, the
@@ -10,7 +10,9 @@
 // then R timed blocks of N steps; the figures are medians over the R blocks. Peak memory is the
 // process's ru_maxrss after the size was run (sizes run in the given order, so it is the peak of
 // the largest size so far); bytes per element is Simulation::memory_bytes()/N (capacities of every
-// store and fast-path array, pairs included).
+// store and fast-path array, pairs included). The fast path runs its fused sweep by default, timed
+// as one phase (`fused`: kinematics, mean stress, pair update, tensors and forces); --phased runs
+// the same kernels phase by phase, for the per-phase split.
 #include "core/simulation.hpp"
 
 #include <algorithm>
@@ -36,6 +38,7 @@ struct Options {
     int repeats = 5;
     int warmup = 5;
     StepPath path = StepPath::fast;
+    bool phased = false; ///< fast path phase by phase (per-phase times) instead of the fused sweep
     std::string json;
 };
 
@@ -44,7 +47,7 @@ struct Options {
                  "mcafrac-bench: %s\n"
                  "usage: mcafrac-bench [--sizes N1,N2,...] [--threads T1,T2,...] [--steps N]\n"
                  "                     [--repeats R] [--warmup W] [--path fast|reference]\n"
-                 "                     [--json FILE]\n",
+                 "                     [--phased] [--json FILE]\n",
                  msg);
     std::exit(2);
 }
@@ -92,7 +95,9 @@ Options parse(int argc, char** argv) {
                 o.path = StepPath::reference;
             else
                 usage("--path must be fast or reference");
-        } else if (arg == "--json")
+        } else if (arg == "--phased")
+            o.phased = true;
+        else if (arg == "--json")
             o.json = value();
         else if (arg == "-h" || arg == "--help")
             usage("help");
@@ -173,17 +178,25 @@ int main(int argc, char** argv) {
     const double load_at_start = load_average();
     std::vector<Result> results;
     constexpr int nphase = static_cast<int>(Phase::count);
-    std::printf("mcafrac-bench: %s path, %d repeats (medians), load average %.2f\n",
-                opt.path == StepPath::fast ? "fast" : "reference", opt.repeats, load_at_start);
-    std::printf("%9s %8s %3s %6s %9s %10s %7s | %6s %6s %6s %6s %6s %6s %6s %6s | %7s %8s\n", "N",
-                "pairs", "thr", "steps", "ns/el-st", "el-st/s", "cpu ns", "kd", "kin", "mean",
-                "pair", "tens", "crit", "force", "kbc", "B/el", "RSS MB");
+    std::printf("mcafrac-bench: %s path%s, %d repeats (medians), load average %.2f\n",
+                opt.path == StepPath::fast ? "fast" : "reference",
+                opt.path == StepPath::fast ? (opt.phased ? " phase by phase" : " fused") : "",
+                opt.repeats, load_at_start);
+    std::printf("%9s %8s %3s %6s %9s %10s %7s | %6s %6s %6s %6s %6s %6s %6s %6s %6s | %7s %8s\n",
+                "N", "pairs", "thr", "steps", "ns/el-st", "el-st/s", "cpu ns", "kd", "kin", "mean",
+                "pair", "tens", "crit", "force", "kbc", "fused", "B/el", "RSS MB");
     for (const long size : opt.sizes) {
         Simulation sim = make_block(size);
         sim.set_step_path(opt.path);
+        sim.set_fused(!opt.phased);
         const long n = static_cast<long>(sim.el.n);
         const long steps = opt.steps > 0 ? opt.steps : std::clamp<long>(20000000L / n, 20L, 1000L);
         sim.initialize();
+        std::printf("# N = %ld: %s kernels, %.1f %% of the elements and %.1f %% of the pairs in "
+                    "runs\n",
+                    n, FastPath::isa_name(sim.fast_path().vector_isa()),
+                    100 * sim.fast_path().run_fraction_elements(),
+                    100 * sim.fast_path().run_fraction_pairs());
         for (const int t : opt.threads) {
             sim.set_threads(t);
             if (sim.threads() != t)
@@ -249,7 +262,8 @@ int main(int argc, char** argv) {
         f << "{\n  \"load_average_at_start\": " << load_at_start
           << ",\n  \"load_average_at_end\": " << load_average() << ",\n  \"path\": \""
           << (opt.path == StepPath::fast ? "fast" : "reference")
-          << "\",\n  \"repeats\": " << opt.repeats << ",\n  \"results\": [\n";
+          << "\",\n  \"fused\": " << (opt.phased ? "false" : "true")
+          << ",\n  \"repeats\": " << opt.repeats << ",\n  \"results\": [\n";
         for (std::size_t k = 0; k < results.size(); ++k) {
             const Result& r = results[k];
             f << "    {\"elements\": " << r.n << ", \"pairs\": " << r.pairs

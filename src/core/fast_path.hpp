@@ -16,7 +16,10 @@
 //    inertias are stored as reciprocals, so the loops multiply instead of dividing;
 //  - the kinematics loop also commits r, n and computes the predictor's face terms, the
 //    predictor gather also sets θ_old = θ, and one gather computes the element tensors and the
-//    forces: pairs are visited by 2 pair loops and 2 element gathers per step instead of 6 loops;
+//    forces: pairs are visited by 2 pair loops and 2 element gathers per step instead of 6 loops,
+//    and sweep() runs these four in one pass over blocks of elements, each block's phases lagged
+//    behind the kinematics just enough for their inputs to be final, so that the data of a step
+//    is read from memory about once (the default; Simulation::set_fused);
 //  - with the von Mises criterion the gather also stores q = σ_eq² per element: q of the pair
 //    tensor is at most the mean of its elements' q, so pairs well below the threshold (all of
 //    them when no element is near it) are skipped without changing the list of breaks;
@@ -62,7 +65,8 @@ public:
     void half_kick(ElementStore& el, double dt, double mass_damping) const;
     /// Pair kinematics; commits r, n; computes the predictor's face terms (phase kinematics).
     void kinematics(const Box& box, const Model& model, ElementStore& el, PairStore& pr);
-    /// Predictor gather: ϑ, Δϑ, a, occupancy; θ_old = θ (phase mean_stress).
+    /// Predictor gather: ϑ, Δϑ, a, occupancy; θ_old = θ (phase mean_stress). This and the next
+    /// two need kinematics() first in the same step (it fills the step's private arrays).
     void mean_stress(const Model& model, ElementStore& el, const PairStore& pr);
     /// Pair stress update and viscous parts (phase pair_update).
     void pair_update(const Model& model, double dt, const ElementStore& el, PairStore& pr);
