@@ -11,7 +11,8 @@
 // process's ru_maxrss after the size was run (sizes run in the given order, so it is the peak of
 // the largest size so far); bytes per element is Simulation::memory_bytes()/N (capacities of every
 // store and fast-path array, pairs included). The fast path runs its fused sweep by default, timed
-// as one phase (`fused`: kinematics, mean stress, pair update, tensors and forces); --phased runs
+// as one phase (`fused`: kinematics, mean stress, pair update, tensors, forces and the second half
+// kick; `kbc` is then the imposed velocities only); --phased runs
 // the same kernels phase by phase, for the per-phase split.
 #include "core/simulation.hpp"
 

@@ -747,22 +747,26 @@ std::size_t FastPath::memory_bytes() const {
     return b;
 }
 
-void FastPath::kick(ElementStore& el, double dt, double mass_damping, bool drift) const {
+FastPath::KickArgs FastPath::kick_args(ElementStore& el, double dt, double mass_damping) const {
     const double h = 0.5 * dt;
-    const KickArgs k{el.x.data(),
-                     el.y.data(),
-                     el.theta.data(),
-                     el.vx.data(),
-                     el.vy.data(),
-                     el.omega.data(),
-                     el.fx.data(),
-                     el.fy.data(),
-                     el.torque.data(),
-                     inv_mass_.data(),
-                     inv_inertia_.data(),
-                     h,
-                     mass_damping > 0 ? std::exp(-mass_damping * h) : 1.0,
-                     dt};
+    return {el.x.data(),
+            el.y.data(),
+            el.theta.data(),
+            el.vx.data(),
+            el.vy.data(),
+            el.omega.data(),
+            el.fx.data(),
+            el.fy.data(),
+            el.torque.data(),
+            inv_mass_.data(),
+            inv_inertia_.data(),
+            h,
+            mass_damping > 0 ? std::exp(-mass_damping * h) : 1.0,
+            dt};
+}
+
+void FastPath::kick(ElementStore& el, double dt, double mass_damping, bool drift) const {
+    const KickArgs k = kick_args(el, dt, mass_damping);
     const Kernels& K = kernels(isa_index_);
     const long n = count(n_), block = 1024;
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) if (parallel())
@@ -903,7 +907,7 @@ void FastPath::tensors_forces(const Model& model, const FractureRule& rule, Elem
 }
 
 void FastPath::sweep(const Box& box, const Model& model, double dt, const FractureRule& rule,
-                     ElementStore& el, PairStore& pr) {
+                     ElementStore& el, PairStore& pr, double kick_damping) {
     // Block b's kinematics (K) needs only the positions. Its mean-stress gather (M) needs K of
     // the pairs of its elements, whose j lie in blocks b .. b + L (L = ⌈reach/block⌉); its pair
     // update (U) needs M of the elements of its pairs, in blocks b − L .. b; its tensors and
@@ -944,10 +948,15 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
         for (int s = pblk[b]; s < pblk[b + 1]; ++s)
             K.update(u, pseg[s]);
     };
+    const bool kick = kick_damping >= 0;
+    const KickArgs ka = kick_args(el, dt, kick ? kick_damping : 0.0);
     auto do_f = [&](int b) {
         bool hot = false;
         for (int s = eblk[b]; s < eblk[b + 1]; ++s)
             hot = K.tensors_forces(g, eseg[s]) || hot;
+        if (kick)
+            K.kick(ka, static_cast<long>(b) * block_elements,
+                   std::min(count(n_), static_cast<long>(b + 1) * block_elements), false);
         return hot;
     };
     // Which items of region [S, E) its own sweep can do (the others wait for the barriers).

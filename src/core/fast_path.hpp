@@ -75,9 +75,10 @@ public:
     void tensors_forces(const Model& model, const FractureRule& rule, ElementStore& el,
                         const PairStore& pr);
     /// kinematics, mean_stress, pair_update and tensors_forces fused in one sweep over blocks
-    /// of elements (fast_path.cpp); the same results as the four calls.
+    /// of elements (fast_path.cpp); the same results as the four calls. With kick_damping ≥ 0,
+    /// each block then gets half_kick(el, dt, kick_damping) as soon as its forces are done.
     void sweep(const Box& box, const Model& model, double dt, const FractureRule& rule,
-               ElementStore& el, PairStore& pr);
+               ElementStore& el, PairStore& pr, double kick_damping = -1.0);
     /// Criteria of every bonded pair that may break; appends the pairs with f ≥ 1 to `out` in
     /// pair order (phase criteria). Call after tensors_forces.
     void criteria(const FractureRule& rule, const ElementStore& el, const PairStore& pr,
@@ -134,6 +135,7 @@ public:
 private:
     bool parallel() const { return threads_ > 1 && n_ >= parallel_min_; }
     void kick(ElementStore& el, double dt, double mass_damping, bool drift) const;
+    KickArgs kick_args(ElementStore& el, double dt, double mass_damping) const;
     KinArgs kin_args(const Box& box, const Model& model, ElementStore& el, PairStore& pr);
     UpdateArgs update_args(const Model& model, double dt, const ElementStore& el, PairStore& pr);
     GatherArgs gather_args(const Model& model, const FractureRule* rule, ElementStore& el,

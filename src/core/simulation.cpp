@@ -92,7 +92,12 @@ void Simulation::clear_boundaries() {
 }
 
 void Simulation::compute_forces() {
+    compute_forces(false);
+}
+
+bool Simulation::compute_forces(bool then_kick) {
     breaks_.clear();
+    bool kicked = false;
     if (path_ == StepPath::reference) {
         timers_.start(Phase::kinematics);
         pair_kinematics(lattice_.box, el, pr);
@@ -109,7 +114,10 @@ void Simulation::compute_forces() {
     } else if (fused_) {
         // Phases kinematics to forces in one sweep, timed together (Phase::fused).
         timers_.start(Phase::fused);
-        fast_.sweep(lattice_.box, model_, dt_, fracture_, el, pr);
+        // The second half kick of a step, block by block right after the block's forces (the
+        // forces are final there: criteria and breaks change no force of this step).
+        fast_.sweep(lattice_.box, model_, dt_, fracture_, el, pr, then_kick ? mass_damping : -1.0);
+        kicked = then_kick;
         timers_.start(Phase::criteria);
         fast_.criteria(fracture_, el, pr, breaks_);
     } else {
@@ -130,6 +138,7 @@ void Simulation::compute_forces() {
     break_pairs(breaks_, pr);
     broken_total_ += static_cast<long>(breaks_.size());
     timers_.stop();
+    return kicked;
 }
 
 void Simulation::initialize() {
@@ -148,11 +157,11 @@ void Simulation::step() {
     }
     time_ = static_cast<double>(steps_ + 1) * dt_;
     constraints_.impose_positions(time_, el);
-    compute_forces();
+    const bool kicked = compute_forces(true);
     timers_.start(Phase::kick_bc);
     if (path_ == StepPath::reference)
         half_kick(el, dt_, mass_damping);
-    else
+    else if (!kicked)
         fast_.half_kick(el, dt_, mass_damping);
     constraints_.impose_velocities(time_, el);
     timers_.stop();

@@ -121,6 +121,9 @@ public:
     double mass_damping = 0.0;
 
 private:
+    /// compute_forces; with then_kick, the fused fast path also does the step's second half kick
+    /// (returns whether it did).
+    bool compute_forces(bool then_kick);
     Lattice lattice_;
     Model model_;
     Constraints constraints_;

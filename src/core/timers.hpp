@@ -16,7 +16,8 @@ enum class Phase {
     criteria,    ///< fracture criteria
     forces,      ///< forces and torques
     kick_bc,     ///< second half kick, imposed velocities
-    fused,       ///< fast path's fused sweep: kinematics, mean_stress, pair_update, tensors, forces
+    fused,       ///< fast path's sweep: kinematics, mean_stress, pair_update, tensors, forces
+                 ///< (and in a step the half kick of kick_bc)
     count
 };
 
