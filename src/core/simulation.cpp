@@ -41,6 +41,8 @@ Simulation::Simulation(Lattice lattice, Model model, double dt)
         if (std::string_view(env) == "reference")
             path = StepPath::reference;
     set_step_path(path);
+    if (const char* env = std::getenv("MCAFRAC_FUSED"))
+        fused_ = std::string_view(env) != "0";
     fast_.build(model_, el, pr);
 }
 
@@ -99,7 +101,12 @@ void Simulation::clear_boundaries() {
 }
 
 void Simulation::compute_forces() {
+    compute_forces(false);
+}
+
+bool Simulation::compute_forces(bool then_kick) {
     breaks_.clear();
+    bool kicked = false;
     if (path_ == StepPath::reference) {
         timers_.start(Phase::kinematics);
         pair_kinematics(lattice_.box, el, pr);
@@ -113,11 +120,20 @@ void Simulation::compute_forces() {
         evaluate_criteria(fracture_, el, pr, breaks_);
         timers_.start(Phase::forces);
         pair_forces(model_, el, pr);
+    } else if (fused_) {
+        // Phases kinematics to forces in one sweep, timed together (Phase::fused).
+        timers_.start(Phase::fused);
+        // The second half kick of a step, block by block right after the block's forces (the
+        // forces are final there: criteria and breaks change no force of this step).
+        fast_.sweep(lattice_.box, model_, dt_, fracture_, el, pr, then_kick ? mass_damping : -1.0);
+        kicked = then_kick;
+        timers_.start(Phase::criteria);
+        fast_.criteria(fracture_, el, pr, breaks_);
     } else {
         timers_.start(Phase::kinematics);
         fast_.kinematics(lattice_.box, model_, el, pr);
         timers_.start(Phase::mean_stress);
-        fast_.mean_stress(model_, el);
+        fast_.mean_stress(model_, el, pr);
         timers_.start(Phase::pair_update);
         fast_.pair_update(model_, dt_, el, pr);
         // One gather computes the element tensors and the forces: its time is under `forces`.
@@ -131,6 +147,7 @@ void Simulation::compute_forces() {
     break_pairs(breaks_, pr);
     broken_total_ += static_cast<long>(breaks_.size());
     timers_.stop();
+    return kicked;
 }
 
 void Simulation::initialize() {
@@ -149,11 +166,11 @@ void Simulation::step() {
     }
     time_ = static_cast<double>(steps_ + 1) * dt_;
     constraints_.impose_positions(time_, el);
-    compute_forces();
+    const bool kicked = compute_forces(true);
     timers_.start(Phase::kick_bc);
     if (path_ == StepPath::reference)
         half_kick(el, dt_, mass_damping);
-    else
+    else if (!kicked)
         fast_.half_kick(el, dt_, mass_damping);
     constraints_.impose_velocities(time_, el);
     timers_.stop();
