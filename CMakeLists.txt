@@ -51,6 +51,17 @@ else()
   target_compile_options(mcafrac_core PRIVATE -Wno-unknown-pragmas)
 endif()
 
+# Quasi-static layer (docs/quasi_static.md): the linearised law, its stiffness and the sparse
+# SPD solver (SuiteSparse CHOLMOD).
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig REQUIRED)
+add_library(mcafrac_static
+  src/static/stiffness.cpp
+  src/static/solver.cpp
+  src/static/sla.cpp
+)
+target_link_libraries(mcafrac_static PUBLIC mcafrac_core ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
+
 # Application library: configuration, outputs, the run driver and the verification cases.
 add_library(mcafrac_app
   src/io/config.cpp
@@ -59,10 +70,12 @@ add_library(mcafrac_app
   src/io/progress.cpp
   src/app/setup.cpp
   src/app/run.cpp
+  src/app/run_common.cpp
   src/verify/cases.cpp
   src/verify/patch.cpp
+  src/static/sla_run.cpp
 )
-target_link_libraries(mcafrac_app PUBLIC mcafrac_core tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+target_link_libraries(mcafrac_app PUBLIC mcafrac_core mcafrac_static tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
 # Study library: sweeps of runs, fits, corner exponents, report.
 add_library(mcafrac_study

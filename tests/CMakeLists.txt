@@ -20,6 +20,11 @@ mcafrac_test(test_simulation unit/test_simulation.cpp unit mcafrac_core)
 # Fast step path vs the reference loops, and 1 vs 2 OpenMP threads (issue 5).
 mcafrac_test(test_fast_path unit/test_fast_path.cpp unit mcafrac_core)
 
+# The quasi-static layer: linearised law, stiffness, SPD, static patch (issue 7).
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+mcafrac_test(test_stiffness unit/test_stiffness.cpp unit mcafrac_app)
+target_link_libraries(test_stiffness PRIVATE Eigen3::Eigen)
+
 # Verification against theory (the cases of `mcafrac verify`).
 mcafrac_test(test_verification verification/test_verification.cpp verification mcafrac_app)
 

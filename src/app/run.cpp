@@ -1,8 +1,10 @@
 #include "app/run.hpp"
 
+#include "app/run_common.hpp"
 #include "app/setup.hpp"
 #include "io/output.hpp"
 #include "io/progress.hpp"
+#include "static/sla_run.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -18,61 +20,21 @@ namespace fs = std::filesystem;
 
 namespace mcafrac {
 
-namespace {
-
-double component(const Reaction& r, Component c) {
-    return c == Component::x ? r.fx : (c == Component::y ? r.fy : r.torque);
-}
-
-/// Creates `dir` and removes the outputs of an earlier run in it.
-void prepare_directory(const std::string& dir) {
-    std::error_code ec;
-    fs::create_directories(dir, ec);
-    if (ec || !fs::is_directory(dir))
-        throw ConfigError("--out", "cannot create output directory '" + dir + "': " + ec.message());
-    const std::string probe = dir + "/.mcafrac-write-test";
-    if (std::FILE* f = std::fopen(probe.c_str(), "w"))
-        std::fclose(f), fs::remove(probe, ec);
-    else
-        throw ConfigError("--out", "output directory '" + dir + "' is not writable");
-    for (const char* name :
-         {"load.csv", "summary.json", "config.resolved.toml", "elements.pvd", "pairs.pvd"})
-        fs::remove(fs::path(dir) / name, ec);
-    fs::remove_all(fs::path(dir) / "vtu", ec);
-    fs::create_directories(fs::path(dir) / "vtu", ec);
-}
-
-} // namespace
-
 int run_experiment(const Config& cfg_in, const RunOptions& opt) {
+    if (cfg_in.run.solver == "quasi_static")
+        return run_quasi_static(cfg_in, opt);
     const auto wall0 = std::chrono::steady_clock::now();
-    Experiment ex =
-        build_experiment(cfg_in, opt.force); // may throw ConfigError: nothing written yet
-    prepare_directory(opt.out_dir);
+    Experiment ex;
+    const Config cfg = begin_run(cfg_in, opt, ex);
     Simulation& sim = *ex.sim;
     const fs::path dir(opt.out_dir);
-
-    // The resolved configuration holds the values actually used, so that re-running it
-    // reproduces this run exactly.
-    Config cfg = cfg_in;
-    cfg.loading.velocity = ex.motion.velocity;
-    cfg.loading.ramp_time = ex.motion.ramp_time;
-    write_text_atomic((dir / "config.resolved.toml").string(), to_toml(cfg));
-
     const Lattice& lat = sim.lattice();
-    std::fprintf(stderr, "mcafrac: %s: %zu elements (", opt.config_name.c_str(), sim.el.n);
-    for (std::size_t b = 0; b < lat.body_names.size(); ++b)
-        std::fprintf(stderr, "%s%s %zu in %d rows", b ? ", " : "", lat.body_names[b].c_str(),
-                     lat.count_in_body(int(b)), lat.rows_in_body(int(b)));
-    std::fprintf(stderr, "), %zu pairs, dt = %.4g s (%.2f of critical), %ld steps\n", sim.pr.m,
-                 sim.time_step(), sim.time_step() / ex.critical_time_step, ex.total_steps);
+    std::fprintf(stderr, ", dt = %.4g s (%.2f of critical), %ld steps\n", sim.time_step(),
+                 sim.time_step() / ex.critical_time_step, ex.total_steps);
 
     const long load_every = std::max(1L, ex.total_steps / std::max(1, cfg.output.load_rows));
     const int frames = cfg.output.snapshots;
-    CsvWriter load((dir / "load.csv").string(),
-                   {"step", "time_s", "displacement_m", "force_N_per_m", "nominal_stress_Pa",
-                    "support_force_N_per_m", "kinetic_energy_J_per_m", "elastic_energy_J_per_m",
-                    "broken_pairs"});
+    CsvWriter load((dir / "load.csv").string(), load_columns());
     PvdSeries element_series((dir / "elements.pvd").string());
     PvdSeries pair_series((dir / "pairs.pvd").string());
     int frame = 0;
@@ -99,18 +61,10 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
         return std::lround(k * spacing) == step;
     };
 
-    CsvWriter broken((dir / "broken_pairs.csv").string(),
-                     {"step", "time_s", "i", "j", "x_m", "y_m", "criterion_value", "kind"});
+    CsvWriter broken((dir / "broken_pairs.csv").string(), broken_pairs_columns());
     auto log_breaks = [&]() {
-        for (const BreakEvent& b : sim.last_breaks()) {
-            const int i = sim.pr.i[b.pair], j = sim.pr.j[b.pair];
-            char buf[256];
-            std::snprintf(buf, sizeof buf, "%ld,%.10g,%d,%d,%.10g,%.10g,%.10g,%s", sim.steps(),
-                          sim.time(), i, j, 0.5 * (sim.el.x[i] + sim.el.x[j]),
-                          0.5 * (sim.el.y[i] + sim.el.y[j]), b.index,
-                          sim.pr.interface[b.pair] ? "interface" : "bulk");
-            broken.line(buf);
-        }
+        for (const BreakEvent& b : sim.last_breaks())
+            broken.line(broken_pair_line(sim, sim.steps(), sim.time(), b.pair, b.index));
     };
 
     // Records before the first break, for the quasi-static check: kinetic, elastic, top and
@@ -226,34 +180,16 @@ int run_experiment(const Config& cfg_in, const RunOptions& opt) {
     j["status"] = status == 0 ? "completed" : "failed";
     if (status != 0)
         j["error"] = failure;
+    j["solver"] = "explicit";
     j["config"] = opt.config_name;
-    j["elements"] = sim.el.n;
-    for (std::size_t b = 0; b < lat.body_names.size(); ++b) {
-        j["elements_per_body"][lat.body_names[b]] = lat.count_in_body(int(b));
-        j["rows_per_body"][lat.body_names[b]] = lat.rows_in_body(int(b));
-    }
-    std::size_t interface_pairs = 0;
-    for (std::size_t p = 0; p < sim.pr.m; ++p)
-        interface_pairs += sim.pr.interface[p];
-    j["pairs"] = sim.pr.m;
-    j["interface_pairs"] = interface_pairs;
+    describe_sample(j, sim);
     j["steps"] = sim.steps();
     j["time_step_s"] = sim.time_step();
     j["critical_time_step_s"] = ex.critical_time_step;
     j["end_time_s"] = sim.time();
-    j["final_displacement_m"] = ex.motion.displacement(sim.time());
-    j["loading_velocity_m_per_s"] = ex.motion.velocity;
-    j["ramp_time_s"] = ex.motion.ramp_time;
-    j["stop_reason"] = stop_reason;
-    j["peak_force_N_per_m"] = peak;
-    j["peak_nominal_stress_Pa"] = peak / ex.contact_width;
-    j["strength_Pa"] = peak / ex.contact_width;
-    j["displacement_at_peak_m"] = u_at_peak;
-    j["broken_pairs"] = sim.broken_pairs();
-    if (sim.broken_pairs() > 0)
-        j["initiation_stress_Pa"] = monitor.first_break_force() / ex.contact_width;
-    j["criterion"] = cfg.fracture.criterion;
-    j["threshold_factor"] = ex.threshold_factor;
+    describe_result(j, ex, cfg,
+                    {ex.motion.displacement(sim.time()), stop_reason, peak, u_at_peak,
+                     sim.broken_pairs(), monitor.first_break_force()});
     j["max_kinetic_to_elastic_before_break"] = max_ke_ratio;
     j["max_reaction_mismatch_before_break"] = max_mismatch;
     j["quasi_static"] = quasi_static;

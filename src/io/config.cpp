@@ -300,6 +300,7 @@ std::vector<Section> schema(Config& c) {
                      {"stop_at_detachment", &r.stop_at_detachment},
                      {"detachment_fraction", &r.detachment_fraction, "", between('(', 0, 1, ')')},
                      {"detachment_hold", &r.detachment_hold, "s", ge(0)},
+                     {"solver", &r.solver, "", any(), {"explicit", "quasi_static"}},
                  }});
     s.push_back({{"output"},
                  {

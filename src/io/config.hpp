@@ -88,6 +88,9 @@ struct Config {
         bool stop_at_detachment = true;    ///< end once the punch has detached
         double detachment_fraction = 0.05; ///< detached: force below this fraction of the peak …
         double detachment_hold = 0.0;      ///< … for this long (s); 0 = automatic
+        /// "explicit" (time stepping, default) | "quasi_static" (sequentially linear breaking,
+        /// docs/quasi_static.md)
+        std::string solver = "explicit";
         bool operator==(const Run&) const = default;
     } run;
 

@@ -1,0 +1,88 @@
+// Sequentially linear breaking (docs/quasi_static.md §3): the static solution for a unit
+// displacement of the driven row, the critical load factor of every bonded pair, breaking, and
+// the active set of the unbonded (contact) faces. No I/O: the run driver is sla_run.cpp.
+#pragma once
+
+#include "core/boundary.hpp"
+#include "static/solver.hpp"
+#include "static/stiffness.hpp"
+
+#include <vector>
+
+namespace mcafrac::qs {
+
+struct SlaOptions {
+    Component driven = Component::y;
+    std::vector<int> driven_elements;  ///< moved by the unit displacement
+    std::vector<int> support_elements; ///< reaction reported as support force
+    FractureRule rule;
+    double friction = 0.3; ///< μ of closed contacts: stick while |τ| ≤ μ|σ|
+    double tie = 1e-12;    ///< pairs within this relative margin of the critical one break together
+    double regularization = 1e-10; ///< diagonal shift of K_ff, relative to the mean bond stiffness
+    int refactor_every = 2000;     ///< full refactorisation after this many rank-one modifications
+    int max_active_set_iterations = 50;
+    SolverOptions solver;
+};
+
+class Sla {
+public:
+    /// `sim` supplies the sample (reference geometry, prescribed flags, bonded flags).
+    Sla(const Simulation& sim, SlaOptions opt);
+
+    /// Solves for the unit displacement with the current bonds, iterating the contact active set.
+    /// Returns the number of active-set iterations (≥ 1).
+    int solve();
+
+    /// Bonded, breakable pairs whose failure index at the unit load is within `tie` of the
+    /// largest; returns that largest index f_max (0 when nothing can break).
+    double critical(std::vector<std::size_t>& pairs) const;
+    /// Failure index of pair p at the unit load (bonded pairs).
+    double failure_index(std::size_t p) const;
+    /// Breaks the pairs (the factorisation is updated; call solve() afterwards).
+    void break_pairs(const std::vector<std::size_t>& pairs);
+
+    /// Driven-row reaction (N/m) and support reaction for the unit displacement.
+    double force() const { return force_; }
+    double support_force() const { return support_; }
+    /// True when every interface pair is unbonded and open.
+    bool interface_open() const;
+
+    const StaticModel& model() const { return model_; }
+    const std::vector<double>& displacement() const { return u_; } ///< unit solution, per DOF
+    const LinearState& state() const { return state_; }
+    const std::vector<Stress>& tensors() const { return tensors_; }
+    const SolverStats& solver_stats() const { return solver_.stats(); }
+    long active_set_changes() const { return contact_changes_; }
+    bool active_set_converged() const { return active_set_converged_; }
+
+private:
+    void refactorize();
+    void change_face(std::size_t p, Face f, bool unbond);
+    void linear_solve();
+
+    SlaOptions opt_;
+    StaticModel model_;
+    FreeDofs free_;
+    CholmodSolver solver_;
+    double reg_ = 0;
+    std::vector<std::uint8_t> interface_;
+    std::vector<double> u_;
+    LinearState state_;
+    std::vector<Stress> tensors_;
+    double force_ = 0, support_ = 0;
+    long modified_since_factor_ = 0;
+    long contact_changes_ = 0;
+    bool active_set_converged_ = true;
+};
+
+} // namespace mcafrac::qs
+
+namespace mcafrac::qs {
+
+/// Copies the static state at load factor `lambda` (displacement of the driven row, m) into the
+/// stores of `sim` (the one the Sla was built from), for the output grids and the verification
+/// helpers: positions, angles, face stresses (σ*, the law stress, for unbonded faces), bonded
+/// flags and element tensors; velocities zero.
+void write_state(const Sla& sla, double lambda, Simulation& sim);
+
+} // namespace mcafrac::qs

@@ -1,0 +1,13 @@
+// The `mcafrac run` driver for run.solver = "quasi_static": sequentially linear breaking
+// (static/sla.hpp) with the explicit run's outputs (docs/quasi_static.md §5).
+#pragma once
+
+#include "app/run.hpp"
+#include "io/config.hpp"
+
+namespace mcafrac {
+
+/// Runs `cfg` with the quasi-static solver. Exit code and exceptions as run_experiment.
+int run_quasi_static(const Config& cfg, const RunOptions& opt);
+
+} // namespace mcafrac

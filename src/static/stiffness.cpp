@@ -1,0 +1,238 @@
+#include "static/stiffness.hpp"
+
+#include "core/pair_law.hpp"
+#include "core/step_ops.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace mcafrac::qs {
+
+double free_face_factor(double occupancy, const LawConstants& law) {
+    double vol = 0, dvol = 0, a = 0;
+    ops::predictor_element(1.0, occupancy, law, vol, dvol, a);
+    return vol;
+}
+
+StaticModel::StaticModel(const Simulation& sim) : model_(sim.model()) {
+    n_ = sim.el.n;
+    m_ = sim.pr.m;
+    material_ = sim.el.material;
+    prescribed_ = sim.el.prescribed;
+    i_ = sim.pr.i;
+    j_ = sim.pr.j;
+    nx_ = sim.pr.nx;
+    ny_ = sim.pr.ny;
+    qi_ = sim.pr.qi;
+    qj_.resize(m_);
+    k_.resize(m_);
+    bonded_ = sim.pr.bonded;
+    face_.resize(m_);
+    occ_.assign(n_, 0.0);
+    adj_ptr_.assign(n_ + 1, 0);
+    for (std::size_t p = 0; p < m_; ++p) {
+        qj_[p] = sim.pr.r[p] - qi_[p];
+        k_[p] = model_.pair_constants(material_[i_[p]], material_[j_[p]]);
+        face_[p] = bonded_[p] ? Face::stick : Face::open;
+        if (face_[p] != Face::open) {
+            occ_[i_[p]] += model_.w;
+            occ_[j_[p]] += model_.w;
+        }
+        ++adj_ptr_[i_[p] + 1];
+        ++adj_ptr_[j_[p] + 1];
+    }
+    for (std::size_t e = 0; e < n_; ++e)
+        adj_ptr_[e + 1] += adj_ptr_[e];
+    adj_.resize(adj_ptr_[n_]);
+    std::vector<int> fill(adj_ptr_.begin(), adj_ptr_.end() - 1);
+    for (std::size_t p = 0; p < m_; ++p) { // ascending pair order per element
+        adj_[fill[i_[p]]++] = int(p);
+        adj_[fill[j_[p]]++] = int(p);
+    }
+}
+
+void StaticModel::set_face(std::size_t p, Face f) {
+    const double before = face_[p] != Face::open ? model_.w : 0.0;
+    const double after = f != Face::open ? model_.w : 0.0;
+    occ_[i_[p]] += after - before;
+    occ_[j_[p]] += after - before;
+    face_[p] = f;
+}
+
+void StaticModel::unbond(std::size_t p, Face f) {
+    bonded_[p] = 0;
+    set_face(p, f);
+}
+
+void StaticModel::pair_motion(const std::vector<double>& u, std::size_t p, double& dr,
+                              double& dl) const {
+    const int i = i_[p], j = j_[p];
+    const double dx = u[3 * j] - u[3 * i], dy = u[3 * j + 1] - u[3 * i + 1];
+    // Linearisation of ops::pair_motion at r = d: r_new − r ≈ n·δ, ½(r + r_new)Δφ ≈ t·δ,
+    // t = (−n_y, n_x).
+    dr = nx_[p] * dx + ny_[p] * dy;
+    dl = -ny_[p] * dx + nx_[p] * dy - (qi_[p] * u[3 * i + 2] + qj_[p] * u[3 * j + 2]);
+}
+
+void StaticModel::evaluate(const std::vector<double>& u, LinearState& s) const {
+    s.vol.assign(n_, 0.0);
+    s.a.assign(n_, 0.0);
+    s.sigma.resize(m_);
+    s.tau.resize(m_);
+    s.sigma_t.resize(m_);
+    s.tau_t.resize(m_);
+    std::vector<double> dr(m_), dl(m_);
+    // MS-PRED (total form) from the zero state: X_p = Δσ⁰, Θ_k = Σ w X_p/(2G_k) over active faces.
+    std::vector<double> theta(n_, 0.0);
+    for (std::size_t p = 0; p < m_; ++p) {
+        pair_motion(u, p, dr[p], dl[p]);
+        if (face_[p] == Face::open)
+            continue;
+        const PairConstants& k = k_[p];
+        const double wx =
+            ops::predictor_term(dr[p], 0.0, 0.0, 0.0, k.inv_c, k.cl_i, k.cl_j, model_.w);
+        theta[i_[p]] += wx * model_.law[material_[i_[p]]].inv_two_g;
+        theta[j_[p]] += wx * model_.law[material_[j_[p]]].inv_two_g;
+    }
+    for (std::size_t e = 0; e < n_; ++e) {
+        double dvol = 0;
+        ops::predictor_element(theta[e], occ_[e], model_.law[material_[e]], s.vol[e], dvol, s.a[e]);
+    }
+    for (std::size_t p = 0; p < m_; ++p) {
+        const PairConstants& k = k_[p];
+        const BondedLaw inc =
+            BondedLaw::evaluate(dr[p], dl[p], k.ci, k.cj, k.inv_c, s.a[i_[p]], s.a[j_[p]]);
+        s.sigma[p] = inc.d_sigma;
+        s.tau[p] = inc.d_tau;
+        s.sigma_t[p] = face_[p] == Face::open ? 0.0 : inc.d_sigma;
+        s.tau_t[p] = face_[p] == Face::stick ? inc.d_tau : 0.0;
+    }
+}
+
+void StaticModel::internal_forces(const LinearState& s, std::vector<double>& f) const {
+    f.assign(3 * n_, 0.0);
+    for (std::size_t p = 0; p < m_; ++p) {
+        if (face_[p] == Face::open)
+            continue;
+        const ops::FaceForce ff =
+            ops::face_force(s.sigma_t[p], 0.0, s.tau_t[p], 0.0, nx_[p], ny_[p], model_.S);
+        const int i = i_[p], j = j_[p];
+        f[3 * i] += ff.fx;
+        f[3 * i + 1] += ff.fy;
+        f[3 * i + 2] += qi_[p] * ff.ft;
+        f[3 * j] -= ff.fx;
+        f[3 * j + 1] -= ff.fy;
+        f[3 * j + 2] += qj_[p] * ff.ft;
+    }
+}
+
+void StaticModel::apply(const std::vector<double>& u, std::vector<double>& ku) const {
+    LinearState s;
+    evaluate(u, s);
+    internal_forces(s, ku);
+    for (double& v : ku)
+        v = -v;
+}
+
+void StaticModel::element_tensors(const LinearState& s, std::vector<Stress>& out) const {
+    out.assign(n_, Stress{});
+    for (std::size_t p = 0; p < m_; ++p) {
+        if (face_[p] == Face::open)
+            continue;
+        const ops::FaceTensor t =
+            ops::face_tensor(s.sigma_t[p], s.tau_t[p], nx_[p], ny_[p], model_.w);
+        for (const int e : {i_[p], j_[p]}) {
+            out[e].xx += t.xx;
+            out[e].yy += t.yy;
+            out[e].xy += t.xy;
+        }
+    }
+    for (std::size_t e = 0; e < n_; ++e)
+        out[e].zz = model_.law[material_[e]].zz_factor * (out[e].xx + out[e].yy);
+}
+
+double StaticModel::failure_index(const LinearState& s, const std::vector<Stress>& tensors,
+                                  std::size_t p, const FractureRule& rule) const {
+    const Stress& a = tensors[i_[p]];
+    const Stress& b = tensors[j_[p]];
+    const Stress t = rule.face_tensor
+                         ? face_frame_stress(a, b, s.sigma_t[p], s.tau_t[p], nx_[p], ny_[p])
+                         : pair_stress(a, b);
+    return mcafrac::failure_index(t, s.sigma_t[p], rule.params);
+}
+
+int StaticModel::pair_terms(std::size_t p, RankOne out[2]) const {
+    if (face_[p] == Face::open)
+        return 0;
+    const int i = i_[p], j = j_[p];
+    const double coef = model_.S * k_[p].inv_c; // S/C_p
+    RankOne& r = out[0];
+    r = RankOne{};
+    r.coef = coef;
+    r.add(3 * i, -nx_[p]);
+    r.add(3 * i + 1, -ny_[p]);
+    r.add(3 * j, nx_[p]);
+    r.add(3 * j + 1, ny_[p]);
+    if (face_[p] != Face::stick)
+        return 1;
+    RankOne& l = out[1];
+    l = RankOne{};
+    l.coef = coef;
+    l.add(3 * i, ny_[p]);
+    l.add(3 * i + 1, -nx_[p]);
+    l.add(3 * i + 2, -qi_[p]);
+    l.add(3 * j, -ny_[p]);
+    l.add(3 * j + 1, nx_[p]);
+    l.add(3 * j + 2, -qj_[p]);
+    return 2;
+}
+
+int StaticModel::element_terms(std::size_t k, RankOne out[1]) const {
+    const LawConstants& law = model_.law[material_[k]];
+    if (law.lambda_eff == 0.0)
+        return 0;
+    RankOne& h = out[0];
+    h = RankOne{};
+    // h_k = Σ b_r,p/C_p over the active faces: the entry of element k accumulates, the
+    // neighbours' entries are distinct.
+    double hx = 0, hy = 0;
+    for (const int* it = incident_begin(k); it != incident_end(k); ++it) {
+        const int p = *it;
+        if (face_[p] == Face::open)
+            continue;
+        const double g = k_[p].inv_c;
+        const int other = i_[p] == int(k) ? j_[p] : i_[p];
+        const double sgn = i_[p] == int(k) ? 1.0 : -1.0; // b_r: −n at i, +n at j
+        hx -= sgn * g * nx_[p];
+        hy -= sgn * g * ny_[p];
+        h.add(3 * other, sgn * g * nx_[p]);
+        h.add(3 * other + 1, sgn * g * ny_[p]);
+    }
+    if (h.size == 0)
+        return 0;
+    h.add(3 * int(k), hx);
+    h.add(3 * int(k) + 1, hy);
+    const double wg = model_.w * law.inv_two_g;
+    h.coef = model_.V * law.lambda_eff * wg * wg * free_face_factor(occ_[k], law);
+    return 1;
+}
+
+std::vector<std::vector<int>> StaticModel::coupling() const {
+    std::vector<std::vector<int>> nb(n_);
+    for (std::size_t e = 0; e < n_; ++e) {
+        nb[e].push_back(int(e));
+        for (const int* it = incident_begin(e); it != incident_end(e); ++it)
+            nb[e].push_back(i_[*it] == int(e) ? j_[*it] : i_[*it]);
+    }
+    std::vector<std::vector<int>> out(n_);
+    for (std::size_t e = 0; e < n_; ++e) {
+        auto& c = out[e];
+        for (const int k : nb[e])
+            c.insert(c.end(), nb[k].begin(), nb[k].end());
+        std::sort(c.begin(), c.end());
+        c.erase(std::unique(c.begin(), c.end()), c.end());
+    }
+    return out;
+}
+
+} // namespace mcafrac::qs

@@ -1,0 +1,126 @@
+// The MCA law linearised at the reference configuration (docs/quasi_static.md §1–§2): the same
+// evaluators as the explicit step (BondedLaw, the MS-PRED predictor in its total form, the face
+// tensors and forces of step_ops.hpp), applied to the small displacement u = (u_x, u_y, θ) of
+// every element, and the symmetric stiffness K = Hessian of the law's elastic energy
+// (docs/model.md §8), written as a sum of rank-one terms:
+//
+//   K = Σ_p (S/C_p) [b_r,p b_r,pᵀ + stick_p · b_l,p b_l,pᵀ] + Σ_k κ'_k h_k h_kᵀ
+//   Δr_p = b_r,p·u = n_p·(u_j − u_i),   Δl_p = b_l,p·u = t_p·(u_j − u_i) − q_i θ_i − q_j θ_j
+//   h_k = Σ_{active faces p of k} b_r,p / C_p,   κ'_k = V λ_k (w/(2G_k))² / (1 + λ_k
+//   f_free,k/(2G_k))
+//
+// with C_p = c_i + c_j. The same rank-one vectors serve the assembly and the low-rank updates of
+// the factorisation when a face changes state. No formula of the law is written here: stresses
+// come from BondedLaw::evaluate and ops::predictor_*, forces from ops::face_force.
+#pragma once
+
+#include "core/criteria.hpp"
+#include "core/simulation.hpp"
+
+#include <cstdint>
+#include <vector>
+
+namespace mcafrac::qs {
+
+/// State of a face in the linear model. Bonded pairs are always `stick`.
+enum class Face : std::uint8_t {
+    open = 0,  ///< no traction, does not count in the predictor
+    slip = 1,  ///< closed contact sliding without friction: normal traction only
+    stick = 2, ///< normal and tangential traction (bonded, or closed contact in stick)
+};
+
+/// One rank-one term c·v vᵀ of K: v as (global DOF 3e + component, value) entries.
+struct RankOne {
+    double coef = 0;
+    int size = 0;
+    int dof[14] = {};
+    double val[14] = {};
+    void add(int d, double v) {
+        dof[size] = d;
+        val[size] = v;
+        ++size;
+    }
+};
+
+/// The linear stress state for one displacement field.
+struct LinearState {
+    std::vector<double> vol;        ///< ϑ per element
+    std::vector<double> a;          ///< λ ϑ per element (Pa)
+    std::vector<double> sigma, tau; ///< law stresses per pair, as if the face were stick (Pa)
+    std::vector<double> sigma_t;    ///< transmitted normal stress (0 when open) (Pa)
+    std::vector<double> tau_t;      ///< transmitted shear stress (0 unless stick) (Pa)
+};
+
+class StaticModel {
+public:
+    /// Reads the lattice, the model constants, the prescribed flags and the bonded flags of
+    /// `sim` (whose pairs must be at their reference geometry). Unbonded pairs start open.
+    explicit StaticModel(const Simulation& sim);
+
+    std::size_t elements() const { return n_; }
+    std::size_t pairs() const { return m_; }
+    std::size_t dofs() const { return 3 * n_; }
+
+    /// Face states (per pair) and bonded flags; change them through set_face / set_bonded so that
+    /// the occupancies stay consistent.
+    Face face(std::size_t p) const { return face_[p]; }
+    bool bonded(std::size_t p) const { return bonded_[p] != 0; }
+    void set_face(std::size_t p, Face f);
+    /// Breaks a bonded pair: unbonded, with the face `f`.
+    void unbond(std::size_t p, Face f);
+
+    /// Linearised kinematics of pair p for the displacement vector u (3 per element).
+    void pair_motion(const std::vector<double>& u, std::size_t p, double& dr, double& dl) const;
+    /// Stresses of the law for u (the explicit law's first increment from the zero state).
+    void evaluate(const std::vector<double>& u, LinearState& s) const;
+    /// Internal forces and torques of a state (explicit convention: F_i += F, F_j −= F).
+    void internal_forces(const LinearState& s, std::vector<double>& f) const;
+    /// K·u (= −internal forces), matrix-free.
+    void apply(const std::vector<double>& u, std::vector<double>& ku) const;
+    /// Element tensors σ̄ (3D-completed) of a state.
+    void element_tensors(const LinearState& s, std::vector<Stress>& out) const;
+    /// Failure index of bonded pair p with the rule (pair tensor mean or face as configured).
+    double failure_index(const LinearState& s, const std::vector<Stress>& tensors, std::size_t p,
+                         const FractureRule& rule) const;
+
+    /// The rank-one terms of pair p (normal, and tangential when stick; 0–2 terms).
+    int pair_terms(std::size_t p, RankOne out[2]) const;
+    /// The many-body term of element k (0 or 1 term).
+    int element_terms(std::size_t k, RankOne out[1]) const;
+
+    /// Incident pairs of element k.
+    const int* incident_begin(std::size_t k) const { return adj_.data() + adj_ptr_[k]; }
+    const int* incident_end(std::size_t k) const { return adj_.data() + adj_ptr_[k + 1]; }
+    /// Elements coupled with element e in K (itself, neighbours, neighbours of neighbours),
+    /// sorted.
+    std::vector<std::vector<int>> coupling() const;
+
+    const Model& model() const { return model_; }
+    int material(std::size_t e) const { return material_[e]; }
+    int pair_i(std::size_t p) const { return i_[p]; }
+    int pair_j(std::size_t p) const { return j_[p]; }
+    double nx(std::size_t p) const { return nx_[p]; }
+    double ny(std::size_t p) const { return ny_[p]; }
+    /// Prescribed-DOF bits of element e (Dof).
+    std::uint8_t prescribed(std::size_t e) const { return prescribed_[e]; }
+    /// Occupancy o_k = Σ w over the faces of k that are not open.
+    double occupancy(std::size_t k) const { return occ_[k]; }
+
+private:
+    Model model_;
+    std::size_t n_ = 0, m_ = 0;
+    std::vector<int> material_;
+    std::vector<std::uint8_t> prescribed_;
+    std::vector<int> i_, j_;
+    std::vector<double> nx_, ny_, qi_, qj_;
+    std::vector<PairConstants> k_;
+    std::vector<std::uint8_t> bonded_;
+    std::vector<Face> face_;
+    std::vector<double> occ_;
+    std::vector<int> adj_ptr_, adj_;
+};
+
+/// 1/(1 + λ f_free/(2G)) of an element with occupancy o: ops::predictor_element applied to Θ = 1.
+double free_face_factor(double occupancy, const LawConstants& law);
+
+} // namespace mcafrac::qs

@@ -1,0 +1,221 @@
+// The linearised static model (src/static/): the same law as the explicit step, a symmetric
+// positive definite stiffness, the moduli of a static patch (docs/quasi_static.md §1–§2).
+#include "app/setup.hpp"
+#include "static/sla.hpp"
+#include "static/solver.hpp"
+#include "static/stiffness.hpp"
+#include "verify/patch.hpp"
+
+#include <Eigen/Dense>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+namespace mcafrac {
+namespace {
+
+/// A small punch sample with two materials (punch E = e·E_h), undamped, as the run builds it.
+Experiment small_punch(double e, const std::string& mode = "tension", double friction = 0.3) {
+    char text[640];
+    std::snprintf(
+        text, sizeof text,
+        "version = 1\n[geometry]\nelement_size = 1e-3\nhalf_space_width = 0.012\n"
+        "half_space_height = 0.006\npunch_width = 0.004\npunch_height = 0.003\n"
+        "[materials.punch]\nyoungs_modulus = %g\n[model]\ndamping_ratio = 0.0\n"
+        "[loading]\nmode = \"%s\"\n[fracture]\ncriterion = \"von_mises\"\nfriction = %g\n",
+        200e9 * e, mode.c_str(), friction);
+    return build_experiment(parse_config(text));
+}
+
+double max_abs(const std::vector<double>& v) {
+    double m = 0;
+    for (const double x : v)
+        m = std::max(m, std::abs(x));
+    return m;
+}
+
+std::vector<double> random_field(std::size_t n, double scale, unsigned seed) {
+    std::mt19937 gen(seed);
+    std::uniform_real_distribution<double> dist(-1.0, 1.0);
+    std::vector<double> u(3 * n);
+    for (std::size_t e = 0; e < n; ++e) {
+        u[3 * e] = scale * dist(gen);
+        u[3 * e + 1] = scale * dist(gen);
+        u[3 * e + 2] = scale * dist(gen) * 2.0 / 1e-3; // rotations of the same order
+    }
+    return u;
+}
+
+/// Unbonds every fifth pair of the sample (those near the interface included).
+void unbond_some(Simulation& sim) {
+    for (std::size_t p = 0; p < sim.pr.m; p += 5)
+        sim.pr.bonded[p] = 0;
+}
+
+// (a) K·u equals minus the explicit code's force for a tiny displacement, to O(u) relative:
+// bonded samples, and samples with every fifth pair unbonded whose faces are all open (an
+// expansion), all closed and sticking (a compression, μ large) or all closed and sliding
+// (a compression, μ = 0: the explicit law's τ* is clipped to 0, the static model's slip face).
+TEST(Stiffness, SameLawAsExplicitStep) {
+    enum Cut { none, open, stick, slip };
+    for (const double e : {0.2, 10.0})
+        for (const Cut cut : {none, open, stick, slip}) {
+            Experiment ex = small_punch(e, "tension", cut == slip ? 0.0 : 1e6);
+            Simulation& sim = *ex.sim;
+            if (cut != none)
+                unbond_some(sim);
+            const double d = sim.model().d;
+            auto u = random_field(sim.el.n, 1e-8 * d, 7);
+            const double eps = cut == open ? 1e-7 : (cut == none ? 0.0 : -1e-7);
+            for (std::size_t k = 0; k < sim.el.n; ++k) {
+                u[3 * k] += eps * sim.el.x_ref[k];
+                u[3 * k + 1] += eps * sim.el.y_ref[k];
+                sim.el.x[k] = sim.el.x_ref[k] + u[3 * k];
+                sim.el.y[k] = sim.el.y_ref[k] + u[3 * k + 1];
+                sim.el.theta[k] = u[3 * k + 2];
+            }
+            qs::StaticModel model(sim);
+            sim.compute_forces();
+            const qs::Face want =
+                cut == stick ? qs::Face::stick : (cut == slip ? qs::Face::slip : qs::Face::open);
+            for (std::size_t p = 0; p < sim.pr.m; ++p)
+                if (!sim.pr.bonded[p]) {
+                    ASSERT_EQ(sim.pr.sigma[p] < 0, cut != open) << p;
+                    model.set_face(p, want);
+                }
+            std::vector<double> ku;
+            model.apply(u, ku);
+            std::vector<double> diff(ku.size());
+            for (std::size_t k = 0; k < sim.el.n; ++k) {
+                diff[3 * k] = ku[3 * k] + sim.el.fx[k];
+                diff[3 * k + 1] = ku[3 * k + 1] + sim.el.fy[k];
+                // Force and torque/R on one scale.
+                diff[3 * k + 2] = (ku[3 * k + 2] + sim.el.torque[k]) / (0.5 * d);
+                ku[3 * k + 2] /= 0.5 * d;
+            }
+            EXPECT_LT(max_abs(diff), 1e-6 * max_abs(ku)) << "e = " << e << ", cut = " << cut;
+            std::printf("e = %g, cut %d: |f + Ku|/|Ku| = %.3g\n", e, int(cut),
+                        max_abs(diff) / max_abs(ku));
+            // The same element tensors as the explicit tensors phase (criteria input).
+            qs::LinearState s;
+            model.evaluate(u, s);
+            std::vector<Stress> t;
+            model.element_tensors(s, t);
+            double worst = 0, scale = 0;
+            for (std::size_t k = 0; k < sim.el.n; ++k) {
+                const Stress x{sim.el.sxx[k], sim.el.syy[k], sim.el.sxy[k], sim.el.szz[k]};
+                for (const auto& [a, b] : {std::pair{t[k].xx, x.xx}, std::pair{t[k].yy, x.yy},
+                                           std::pair{t[k].xy, x.xy}, std::pair{t[k].zz, x.zz}}) {
+                    worst = std::max(worst, std::abs(a - b));
+                    scale = std::max(scale, std::abs(b));
+                }
+            }
+            EXPECT_LT(worst, 1e-5 * scale) << "e = " << e << ", cut = " << cut;
+        }
+}
+
+// The assembled matrix equals the matrix-free operator, and the operator is symmetric.
+TEST(Stiffness, AssembledSymmetricAndMatchesOperator) {
+    Experiment ex = small_punch(10.0);
+    unbond_some(*ex.sim);
+    qs::StaticModel model(*ex.sim);
+    for (std::size_t p = 0; p < model.pairs(); p += 15)
+        if (!model.bonded(p))
+            model.set_face(p, qs::Face::slip);
+    qs::FreeDofs f(model);
+    const qs::SparseUpper a = qs::assemble(model, f, 0.0);
+    const auto v = random_field(model.elements(), 1.0, 3),
+               w = random_field(model.elements(), 1.0, 4);
+    std::vector<double> vf(model.dofs(), 0.0), wf(model.dofs(), 0.0);
+    for (std::int64_t k = 0; k < f.size(); ++k) {
+        vf[f.global[k]] = v[f.global[k]];
+        wf[f.global[k]] = w[f.global[k]];
+    }
+    std::vector<double> kv, kw;
+    model.apply(vf, kv);
+    model.apply(wf, kw);
+    double vkw = 0, wkv = 0, scale = 0;
+    for (std::size_t k = 0; k < model.dofs(); ++k) {
+        vkw += vf[k] * kw[k];
+        wkv += wf[k] * kv[k];
+        scale += std::abs(vf[k] * kw[k]);
+    }
+    EXPECT_LT(std::abs(vkw - wkv), 1e-12 * scale);
+    // CSC (upper) times v against the operator on the free DOFs.
+    std::vector<double> y(f.size(), 0.0);
+    for (std::int64_t c = 0; c < a.n; ++c)
+        for (std::int64_t q = a.col_ptr[c]; q < a.col_ptr[c + 1]; ++q) {
+            const std::int64_t r = a.row[q];
+            y[r] += a.val[q] * vf[f.global[c]];
+            if (r != c)
+                y[c] += a.val[q] * vf[f.global[r]];
+        }
+    double err = 0, ref = 0;
+    for (std::int64_t k = 0; k < f.size(); ++k) {
+        err = std::max(err, std::abs(y[k] - kv[f.global[k]]));
+        ref = std::max(ref, std::abs(kv[f.global[k]]));
+    }
+    EXPECT_LT(err, 1e-12 * ref);
+}
+
+// (c) K_ff is positive definite: Cholesky succeeds without regularisation, and the smallest
+// eigenvalue of a tiny sample is positive.
+TEST(Stiffness, PositiveDefiniteWithPrescribedDofsRemoved) {
+    for (const std::string mode : {"tension", "shear"}) {
+        Experiment ex = small_punch(0.2, mode);
+        // Hold the support row in x as well, so that no rigid mode is left in tension.
+        if (mode == "tension")
+            for (const int e : ex.sim->lattice().groups.at("half_space.bottom"))
+                ex.sim->el.prescribed[e] |= dof_x;
+        qs::StaticModel model(*ex.sim);
+        qs::FreeDofs f(model);
+        const qs::SparseUpper a = qs::assemble(model, f, 0.0);
+        qs::CholmodSolver solver;
+        EXPECT_NO_THROW(solver.factorize(a)) << mode;
+        // In the units of (u_x, u_y, Rθ), so that all eigenvalues are stiffnesses (N/m²).
+        Eigen::MatrixXd k = Eigen::MatrixXd::Zero(a.n, a.n);
+        const double R = model.model().R;
+        auto scale = [&](std::int64_t q) { return f.global[q] % 3 == 2 ? 1.0 / R : 1.0; };
+        for (std::int64_t c = 0; c < a.n; ++c)
+            for (std::int64_t q = a.col_ptr[c]; q < a.col_ptr[c + 1]; ++q)
+                k(a.row[q], c) = k(c, a.row[q]) = a.val[q] * scale(c) * scale(a.row[q]);
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(k);
+        const double lo = eig.eigenvalues().minCoeff(), hi = eig.eigenvalues().maxCoeff();
+        EXPECT_GT(lo, 1e-4 * hi) << mode << ": " << lo << " / " << hi;
+    }
+}
+
+// (d) A static uniaxial patch gives the input E and ν (as the explicit patch test of
+// src/verify/cases.cpp, shared note §14 a).
+TEST(Stiffness, StaticUniaxialPatch) {
+    constexpr double E = 200e9, nu = 0.3, d = 1e-3;
+    Lattice lat = build_lattice(block_sample(d, 40 * d, 40 * 0.5 * std::sqrt(3.0) * d));
+    Model model = Model::make(d, Plane::strain, {{"block", E, nu, 7800}}, 0.0, 0.3);
+    Simulation sim(lat, model, 1e-9);
+    sim.add_boundary({"block.bottom", Component::y, {}});
+    sim.add_boundary({"block.top", Component::y, {}});
+    qs::SlaOptions opt;
+    opt.driven = Component::y;
+    opt.driven_elements = sim.lattice().groups.at("block.top");
+    opt.support_elements = sim.lattice().groups.at("block.bottom");
+    qs::Sla sla(sim, opt);
+    sla.solve();
+    double ymin = 1e300, ymax = -1e300;
+    for (std::size_t e = 0; e < sim.el.n; ++e) {
+        ymin = std::min(ymin, sim.el.y_ref[e]);
+        ymax = std::max(ymax, sim.el.y_ref[e]);
+    }
+    qs::write_state(sla, 1e-4 * (ymax - ymin), sim);
+    const auto region = verify::central_region(sim, sim.lattice().groups.at("all"), 0.25, 0.75);
+    const verify::Moduli m = verify::invert_hooke(
+        verify::mean_stress(sim, region), verify::fitted_strain(sim, region), Plane::strain);
+    EXPECT_NEAR(m.E / E, 1.0, 1e-3);
+    EXPECT_NEAR(m.nu, nu, 1e-3);
+    // Top and bottom reactions balance.
+    EXPECT_NEAR(sla.force(), sla.support_force(),
+                1e-6 * std::abs(sla.force())); // the regularisation
+}
+
+} // namespace
+} // namespace mcafrac
