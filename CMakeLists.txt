@@ -94,6 +94,11 @@ if(MCAFRAC_BUILD_BENCHMARKS)
   add_executable(mcafrac_bench bench/bench_main.cpp)
   set_target_properties(mcafrac_bench PROPERTIES OUTPUT_NAME mcafrac-bench)
   target_link_libraries(mcafrac_bench PRIVATE mcafrac_core)
+  # Sparse solvers for the quasi-static stiffness (docs/quasi_static.md §4).
+  find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+  add_executable(mcafrac_static_bench bench/static_solvers.cpp)
+  set_target_properties(mcafrac_static_bench PROPERTIES OUTPUT_NAME mcafrac-static-bench)
+  target_link_libraries(mcafrac_static_bench PRIVATE mcafrac_app Eigen3::Eigen)
 endif()
 
 if(MCAFRAC_BUILD_TESTS)

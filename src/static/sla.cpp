@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <stdexcept>
+#include <tuple>
 
 namespace mcafrac::qs {
 
@@ -17,7 +21,7 @@ Sla::Sla(const Simulation& sim, SlaOptions opt)
 
 void Sla::refactorize() {
     solver_.factorize(assemble(model_, free_, reg_));
-    modified_since_factor_ = 0;
+    update_seconds_at_factor_ = solver_.stats().update_s;
 }
 
 void Sla::change_face(std::size_t p, Face f, bool unbond) {
@@ -37,12 +41,19 @@ void Sla::change_face(std::size_t p, Face f, bool unbond) {
     else
         model_.set_face(p, f);
     collect(new_terms);
-    if (modified_since_factor_ + long(old_terms.size() + new_terms.size()) > opt_.refactor_every) {
+    const SolverStats& st = solver_.stats();
+    if (st.update_s - update_seconds_at_factor_ >
+        opt_.refactor_time_ratio * st.factor_s / double(st.factorizations)) {
         refactorize();
         return;
     }
-    solver_.modify(new_terms, old_terms, free_);
-    modified_since_factor_ += long(old_terms.size() + new_terms.size());
+    try {
+        solver_.modify(new_terms, old_terms, free_);
+    } catch (const std::runtime_error&) {
+        // A downdate that loses positive definiteness to round-off (a fragment coming loose
+        // leaves only the regularisation): factorise the current matrix afresh.
+        refactorize();
+    }
 }
 
 void Sla::linear_solve() {
@@ -59,24 +70,99 @@ void Sla::linear_solve() {
     double bnorm = 0;
     for (const double v : b)
         bnorm = std::max(bnorm, std::abs(v));
+    // A v = K_ff v + diag(reg) v with the true operator (Coulomb tractions of sliding faces
+    // included), preconditioned by the factor of its symmetric part: restarted GMRES, which is
+    // plain iterative refinement when nothing slides (the factor carries only the round-off of
+    // its updates) and converges in a few iterations when the friction terms are a low-rank
+    // perturbation.
+    std::vector<double> uu(ndof, 0.0), kv;
+    auto op = [&](const std::vector<double>& v, std::vector<double>& out) {
+        for (std::int64_t k = 0; k < nf; ++k)
+            uu[free_.global[k]] = v[k];
+        model_.apply(uu, kv);
+        out.resize(nf);
+        for (std::int64_t k = 0; k < nf; ++k)
+            out[k] = kv[free_.global[k]] + regularization(model_, free_, k, reg_) * v[k];
+    };
+    auto dot = [&](const std::vector<double>& p, const std::vector<double>& q) {
+        double sum = 0;
+        for (std::int64_t k = 0; k < nf; ++k)
+            sum += p[k] * q[k];
+        return sum;
+    };
     solver_.solve(b, x);
-    // Iterative refinement against the assembled-free operator (the factor carries the
-    // round-off of its updates).
-    for (int it = 0; it < 4; ++it) {
+    const double tol = opt_.refinement_tolerance * std::sqrt(dot(b, b));
+    const int m = 30;
+    std::vector<std::vector<double>> V(m + 1, std::vector<double>(nf));
+    std::vector<std::vector<double>> H(m + 1, std::vector<double>(m, 0.0));
+    std::vector<double> cs(m), sn(m), g(m + 1), w, z;
+    int iterations = 0;
+    bool converged = false;
+    while (iterations < opt_.max_refinement_iterations) {
+        op(x, w);
         for (std::int64_t k = 0; k < nf; ++k)
-            u[free_.global[k]] = x[k];
-        model_.apply(u, ku);
-        double rnorm = 0;
-        for (std::int64_t k = 0; k < nf; ++k) {
-            r[k] = -ku[free_.global[k]] - regularization(model_, free_, k, reg_) * x[k];
-            rnorm = std::max(rnorm, std::abs(r[k]));
-        }
-        if (rnorm <= 1e-12 * bnorm)
+            r[k] = b[k] - w[k];
+        const double beta = std::sqrt(dot(r, r));
+        if (beta <= tol) {
+            converged = true;
             break;
-        solver_.solve(r, dx);
+        }
         for (std::int64_t k = 0; k < nf; ++k)
-            x[k] += dx[k];
+            V[0][k] = r[k] / beta;
+        std::fill(g.begin(), g.end(), 0.0);
+        g[0] = beta;
+        int j = 0;
+        for (; j < m && iterations < opt_.max_refinement_iterations; ++j, ++iterations) {
+            solver_.solve(V[j], z);
+            op(z, w);
+            for (int i = 0; i <= j; ++i) {
+                H[i][j] = dot(w, V[i]);
+                for (std::int64_t k = 0; k < nf; ++k)
+                    w[k] -= H[i][j] * V[i][k];
+            }
+            H[j + 1][j] = std::sqrt(dot(w, w));
+            const double h_next = H[j + 1][j];
+            if (h_next > 0)
+                for (std::int64_t k = 0; k < nf; ++k)
+                    V[j + 1][k] = w[k] / H[j + 1][j];
+            for (int i = 0; i < j; ++i) {
+                const double t = cs[i] * H[i][j] + sn[i] * H[i + 1][j];
+                H[i + 1][j] = -sn[i] * H[i][j] + cs[i] * H[i + 1][j];
+                H[i][j] = t;
+            }
+            const double rho = std::hypot(H[j][j], H[j + 1][j]);
+            cs[j] = H[j][j] / rho;
+            sn[j] = H[j + 1][j] / rho;
+            H[j][j] = rho;
+            H[j + 1][j] = 0;
+            g[j + 1] = -sn[j] * g[j];
+            g[j] = cs[j] * g[j];
+            if (std::abs(g[j + 1]) <= tol || h_next == 0) {
+                ++j;
+                ++iterations;
+                break;
+            }
+        }
+        std::vector<double> y(j);
+        for (int i = j - 1; i >= 0; --i) {
+            double t = g[i];
+            for (int l = i + 1; l < j; ++l)
+                t -= H[i][l] * y[l];
+            y[i] = t / H[i][i];
+        }
+        std::fill(w.begin(), w.end(), 0.0);
+        for (int i = 0; i < j; ++i)
+            for (std::int64_t k = 0; k < nf; ++k)
+                w[k] += y[i] * V[i][k];
+        solver_.solve(w, z);
+        for (std::int64_t k = 0; k < nf; ++k)
+            x[k] += z[k];
     }
+    if (!converged)
+        ++unconverged_solves_;
+    if (std::getenv("MCAFRAC_QS_DEBUG"))
+        std::fprintf(stderr, "qs: linear solve, %d GMRES iterations%s\n", iterations,
+                     converged ? "" : " (not converged)");
     for (std::int64_t k = 0; k < nf; ++k)
         u[free_.global[k]] = x[k];
     u_ = std::move(u);
@@ -98,7 +184,7 @@ int Sla::solve() {
         linear_solve();
         // Contact active set (docs/quasi_static.md §3.2): a face is closed while its law stress
         // is compressive; a closed face sticks while |τ| ≤ μ|σ|, else it slides frictionless.
-        std::vector<std::pair<std::size_t, Face>> changes;
+        std::vector<std::tuple<std::size_t, Face, int>> changes;
         for (std::size_t p = 0; p < model_.pairs(); ++p) {
             if (model_.bonded(p))
                 continue;
@@ -108,16 +194,34 @@ int Sla::solve() {
             if (!(s < 0.0))
                 want = Face::open;
             else
-                want = std::abs(t) <= opt_.friction * -s ? Face::stick : Face::slip;
-            if (want != cur)
-                changes.push_back({p, want});
+                want = std::abs(t) <= model_.model().friction * -s ? Face::stick : Face::slip;
+            const int sign = t < 0 ? -1 : 1;
+            // After a few rounds only constraints are released (stick → slip → open), so that
+            // the iteration cannot cycle; what is left violated is counted.
+            if (it > opt_.free_active_set_iterations && int(want) > int(cur)) {
+                ++active_set_violations_;
+                continue;
+            }
+            const bool flip =
+                want == Face::slip && cur == Face::slip && sign != model_.slip_sign(p);
+            if (flip && it > opt_.free_active_set_iterations) {
+                ++active_set_violations_;
+                continue;
+            }
+            if (want != cur || flip)
+                changes.push_back({p, want, sign});
         }
+        if (std::getenv("MCAFRAC_QS_DEBUG"))
+            std::fprintf(stderr, "qs: active set iteration %d, %zu changes\n", it, changes.size());
         if (changes.empty()) {
             active_set_converged_ = true;
             break;
         }
-        for (const auto& [p, f] : changes)
-            change_face(p, f, false);
+        for (const auto& [p, f, sign] : changes) {
+            model_.set_slip_sign(p, sign);
+            if (f != model_.face(p))
+                change_face(p, f, false);
+        }
         contact_changes_ += long(changes.size());
     }
     return it;
@@ -151,8 +255,10 @@ void Sla::break_pairs(const std::vector<std::size_t>& pairs) {
     for (const std::size_t p : pairs) {
         // A bond that breaks in compression stays closed (the explicit law's σ* = σ < 0).
         const double s = state_.sigma[p], t = state_.tau[p];
-        const Face f = !(s < 0.0) ? Face::open
-                                  : (std::abs(t) <= opt_.friction * -s ? Face::stick : Face::slip);
+        const Face f =
+            !(s < 0.0) ? Face::open
+                       : (std::abs(t) <= model_.model().friction * -s ? Face::stick : Face::slip);
+        model_.set_slip_sign(p, t < 0 ? -1 : 1);
         change_face(p, f, true);
     }
 }

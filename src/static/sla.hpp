@@ -19,8 +19,15 @@ struct SlaOptions {
     double friction = 0.3; ///< μ of closed contacts: stick while |τ| ≤ μ|σ|
     double tie = 1e-12;    ///< pairs within this relative margin of the critical one break together
     double regularization = 1e-10; ///< diagonal shift of K_ff, relative to the mean bond stiffness
-    int refactor_every = 2000;     ///< full refactorisation after this many rank-one modifications
+    /// Full refactorisation once the rank-one modifications since the last one have taken as long
+    /// as a factorisation (their round-off is then also reset).
+    double refactor_time_ratio = 1.0;
+    /// Iterative refinement until the residual is below this fraction of the right-hand side.
+    double refinement_tolerance = 1e-10;
+    int max_refinement_iterations = 15;
     int max_active_set_iterations = 50;
+    /// Active-set rounds in which faces may also close or stick again (then only release).
+    int free_active_set_iterations = 5;
     SolverOptions solver;
 };
 
@@ -54,6 +61,11 @@ public:
     const SolverStats& solver_stats() const { return solver_.stats(); }
     long active_set_changes() const { return contact_changes_; }
     bool active_set_converged() const { return active_set_converged_; }
+    /// Linear solves whose refinement (friction iteration) did not reach the tolerance.
+    long unconverged_solves() const { return unconverged_solves_; }
+    /// Contact faces left with a violated condition by the cycle guard (closing or sticking
+    /// again would have been needed), summed over all solves.
+    long active_set_violations() const { return active_set_violations_; }
 
 private:
     void refactorize();
@@ -70,8 +82,10 @@ private:
     LinearState state_;
     std::vector<Stress> tensors_;
     double force_ = 0, support_ = 0;
-    long modified_since_factor_ = 0;
+    double update_seconds_at_factor_ = 0;
     long contact_changes_ = 0;
+    long unconverged_solves_ = 0;
+    long active_set_violations_ = 0;
     bool active_set_converged_ = true;
 };
 

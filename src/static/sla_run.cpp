@@ -67,7 +67,6 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     so.driven_elements = lat.groups.at(ex.driven_group);
     so.support_elements = lat.groups.at(ex.support_group);
     so.rule = sim.fracture();
-    so.friction = sim.model().friction;
     qs::Sla sla(sim, so);
     const double t_setup =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
@@ -179,6 +178,8 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     j["initial_stiffness_N_per_m2"] = initial_stiffness; // force per unit displacement
     j["active_set_changes"] = sla.active_set_changes();
     j["active_set_converged"] = sla.active_set_converged();
+    j["unconverged_solves"] = sla.unconverged_solves();
+    j["active_set_violations"] = sla.active_set_violations();
     j["wall_seconds"] = wall;
     j["setup_seconds"] = t_setup;
     j["solver_seconds"] = {{"analyze", st.analyze_s},

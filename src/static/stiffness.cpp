@@ -28,6 +28,7 @@ StaticModel::StaticModel(const Simulation& sim) : model_(sim.model()) {
     k_.resize(m_);
     bonded_ = sim.pr.bonded;
     face_.resize(m_);
+    slip_sign_.assign(m_, 1);
     occ_.assign(n_, 0.0);
     adj_ptr_.assign(n_ + 1, 0);
     for (std::size_t p = 0; p < m_; ++p) {
@@ -105,7 +106,9 @@ void StaticModel::evaluate(const std::vector<double>& u, LinearState& s) const {
         s.sigma[p] = inc.d_sigma;
         s.tau[p] = inc.d_tau;
         s.sigma_t[p] = face_[p] == Face::open ? 0.0 : inc.d_sigma;
-        s.tau_t[p] = face_[p] == Face::stick ? inc.d_tau : 0.0;
+        s.tau_t[p] = face_[p] == Face::stick  ? inc.d_tau
+                     : face_[p] == Face::slip ? -slip_sign_[p] * model_.friction * inc.d_sigma
+                                              : 0.0;
     }
 }
 

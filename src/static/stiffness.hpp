@@ -9,9 +9,11 @@
 //   h_k = Σ_{active faces p of k} b_r,p / C_p,   κ'_k = V λ_k (w/(2G_k))² / (1 + λ_k
 //   f_free,k/(2G_k))
 //
-// with C_p = c_i + c_j. The same rank-one vectors serve the assembly and the low-rank updates of
-// the factorisation when a face changes state. No formula of the law is written here: stresses
-// come from BondedLaw::evaluate and ops::predictor_*, forces from ops::face_force.
+// with C_p = c_i + c_j. A sliding face keeps its normal spring in K; its Coulomb traction
+// (μ·|σ| along the slip direction) is part of the operator `apply` only, and the solver
+// iterates it (docs/quasi_static.md §3.2). The same rank-one vectors serve the assembly and the
+// low-rank updates of the factorisation when a face changes state. No formula of the law is written
+// here: stresses come from BondedLaw::evaluate and ops::predictor_*, forces from ops::face_force.
 #pragma once
 
 #include "core/criteria.hpp"
@@ -24,8 +26,8 @@ namespace mcafrac::qs {
 
 /// State of a face in the linear model. Bonded pairs are always `stick`.
 enum class Face : std::uint8_t {
-    open = 0,  ///< no traction, does not count in the predictor
-    slip = 1,  ///< closed contact sliding without friction: normal traction only
+    open = 0, ///< no traction, does not count in the predictor
+    slip = 1, ///< closed contact sliding: normal spring, Coulomb traction τ = s·μ·|σ| (s = ±1)
     stick = 2, ///< normal and tangential traction (bonded, or closed contact in stick)
 };
 
@@ -48,7 +50,7 @@ struct LinearState {
     std::vector<double> a;          ///< λ ϑ per element (Pa)
     std::vector<double> sigma, tau; ///< law stresses per pair, as if the face were stick (Pa)
     std::vector<double> sigma_t;    ///< transmitted normal stress (0 when open) (Pa)
-    std::vector<double> tau_t;      ///< transmitted shear stress (0 unless stick) (Pa)
+    std::vector<double> tau_t; ///< transmitted shear stress: τ (stick), s·μ·|σ| (slip), 0 (Pa)
 };
 
 class StaticModel {
@@ -66,6 +68,9 @@ public:
     Face face(std::size_t p) const { return face_[p]; }
     bool bonded(std::size_t p) const { return bonded_[p] != 0; }
     void set_face(std::size_t p, Face f);
+    /// Direction s = ±1 of the friction traction of a sliding face.
+    int slip_sign(std::size_t p) const { return slip_sign_[p]; }
+    void set_slip_sign(std::size_t p, int s) { slip_sign_[p] = std::int8_t(s < 0 ? -1 : 1); }
     /// Breaks a bonded pair: unbonded, with the face `f`.
     void unbond(std::size_t p, Face f);
 
@@ -75,7 +80,9 @@ public:
     void evaluate(const std::vector<double>& u, LinearState& s) const;
     /// Internal forces and torques of a state (explicit convention: F_i += F, F_j −= F).
     void internal_forces(const LinearState& s, std::vector<double>& f) const;
-    /// K·u (= −internal forces), matrix-free.
+    /// K·u (= −internal forces), matrix-free. With sliding faces this includes their Coulomb
+    /// tractions, which the symmetric K of pair_terms/element_terms leaves out (friction is
+    /// not associated: its operator is not symmetric).
     void apply(const std::vector<double>& u, std::vector<double>& ku) const;
     /// Element tensors σ̄ (3D-completed) of a state.
     void element_tensors(const LinearState& s, std::vector<Stress>& out) const;
@@ -116,6 +123,7 @@ private:
     std::vector<PairConstants> k_;
     std::vector<std::uint8_t> bonded_;
     std::vector<Face> face_;
+    std::vector<std::int8_t> slip_sign_;
     std::vector<double> occ_;
     std::vector<int> adj_ptr_, adj_;
 };

@@ -312,7 +312,7 @@ StudySpec load_study(const std::string& path) {
         throw ConfigError("study", "the [study] table is required");
     check_keys(*st, "study.",
                {"base", "element_sizes", "stiffness_ratios", "modes", "overrides", "profile_stress",
-                "reference_size", "mesh_dependent"});
+                "reference_size", "mesh_dependent", "solver"});
     const auto base = (*st)["base"].value<std::string>();
     if (!base)
         throw ConfigError("study.base", "is required: the run config every run starts from");
@@ -341,6 +341,12 @@ StudySpec load_study(const std::string& path) {
     spec.reference_size = positive(*st, "reference_size", "study.reference_size", 1e-3);
     if (spec.reference_size <= 0)
         throw ConfigError("study.reference_size", "must be positive");
+    if (const toml::node* sv = st->get("solver")) {
+        const auto v = sv->value<std::string>();
+        if (!v || (*v != "explicit" && *v != "quasi_static"))
+            throw ConfigError("study.solver", "must be \"explicit\" or \"quasi_static\"");
+        spec.solver = *v;
+    }
     if (const toml::node* o = st->get("overrides")) {
         const toml::table* t = o->as_table();
         if (!t)
@@ -355,6 +361,9 @@ StudySpec load_study(const std::string& path) {
                 spec.overrides.push_back(key + "=" + scalar_text(v, "study.overrides." + key));
         }
     }
+    // Every run uses the study's solver (docs/quasi_static.md), after the overrides.
+    if (st->get("solver"))
+        spec.overrides.push_back("run.solver=" + spec.solver);
     if (const toml::node* m = st->get("mesh_dependent")) {
         const toml::table* t = m->as_table();
         if (!t)
@@ -589,6 +598,7 @@ int run_study(const StudySpec& spec, const StudyOptions& opt) {
     sj["modes"] = spec.modes;
     sj["reference_size"] = spec.reference_size;
     sj["profile_stress"] = spec.profile_stress;
+    sj["solver"] = spec.solver;
     write_text_atomic((dir / "study.json").string(), sj.dump(2) + "\n");
 
     // Figures (matplotlib); a failing script leaves the CSV files intact.

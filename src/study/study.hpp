@@ -22,6 +22,7 @@ struct StudySpec {
     bool mesh_dependent = true;           ///< rerun the series with Y(d) = Y0 (d0/d)^λ
     bool fitted_exponent = true;          ///< λ from this study's fit (per mode and e) …
     double size_exponent = 0.4;           ///< … or this value
+    std::string solver = "explicit";      ///< run.solver of every run: "explicit" | "quasi_static"
 };
 
 /// Reads and validates a study file. Throws ConfigError naming the key.

@@ -340,3 +340,20 @@ TEST(Config, BadConfigCatalogue) {
 
 } // namespace
 } // namespace mcafrac
+
+namespace mcafrac {
+namespace {
+
+TEST(Config, RunSolverChoices) {
+    EXPECT_EQ(parse_config("version = 1\n").run.solver, "explicit");
+    EXPECT_EQ(parse_config("version = 1\n[run]\nsolver = \"quasi_static\"\n").run.solver,
+              "quasi_static");
+    EXPECT_EQ(parse_config("version = 1\n", {"run.solver=quasi_static"}).run.solver,
+              "quasi_static");
+    const ConfigError e = parse_error("version = 1\n[run]\nsolver = \"implicit\"\n");
+    EXPECT_EQ(e.key(), "run.solver");
+    EXPECT_NE(std::string(e.what()).find("quasi_static"), std::string::npos) << e.what();
+}
+
+} // namespace
+} // namespace mcafrac

@@ -117,7 +117,7 @@ TEST(Stiffness, SameLawAsExplicitStep) {
 
 // The assembled matrix equals the matrix-free operator, and the operator is symmetric.
 TEST(Stiffness, AssembledSymmetricAndMatchesOperator) {
-    Experiment ex = small_punch(10.0);
+    Experiment ex = small_punch(10.0, "tension", 0.0); // μ = 0: sliding faces carry no friction
     unbond_some(*ex.sim);
     qs::StaticModel model(*ex.sim);
     for (std::size_t p = 0; p < model.pairs(); p += 15)
