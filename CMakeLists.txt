@@ -57,6 +57,17 @@ else()
   target_compile_options(mcafrac_core PRIVATE -Wno-unknown-pragmas)
 endif()
 
+# Quasi-static layer (docs/quasi_static.md): the linearised law, its stiffness and the sparse
+# SPD solver (SuiteSparse CHOLMOD).
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig REQUIRED)
+add_library(mcafrac_static
+  src/static/stiffness.cpp
+  src/static/solver.cpp
+  src/static/sla.cpp
+)
+target_link_libraries(mcafrac_static PUBLIC mcafrac_core ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
+
 # Application library: configuration, outputs, the run driver and the verification cases.
 add_library(mcafrac_app
   src/io/config.cpp
@@ -68,10 +79,12 @@ add_library(mcafrac_app
   src/app/setup.cpp
   src/app/run.cpp
   src/app/signals.cpp
+  src/app/run_common.cpp
   src/verify/cases.cpp
   src/verify/patch.cpp
+  src/static/sla_run.cpp
 )
-target_link_libraries(mcafrac_app PUBLIC mcafrac_core tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+target_link_libraries(mcafrac_app PUBLIC mcafrac_core mcafrac_static tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
 # Study library: sweeps of runs, fits, corner exponents, report.
 add_library(mcafrac_study
@@ -90,6 +103,11 @@ if(MCAFRAC_BUILD_BENCHMARKS)
   add_executable(mcafrac_bench bench/bench_main.cpp)
   set_target_properties(mcafrac_bench PROPERTIES OUTPUT_NAME mcafrac-bench)
   target_link_libraries(mcafrac_bench PRIVATE mcafrac_core)
+  # Sparse solvers for the quasi-static stiffness (docs/quasi_static.md §4).
+  find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+  add_executable(mcafrac_static_bench bench/static_solvers.cpp)
+  set_target_properties(mcafrac_static_bench PROPERTIES OUTPUT_NAME mcafrac-static-bench)
+  target_link_libraries(mcafrac_static_bench PRIVATE mcafrac_app Eigen3::Eigen)
 endif()
 
 if(MCAFRAC_BUILD_TESTS)

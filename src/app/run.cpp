@@ -1,11 +1,13 @@
 #include "app/run.hpp"
 
+#include "app/run_common.hpp"
 #include "app/setup.hpp"
 #include "app/signals.hpp"
 #include "io/checkpoint.hpp"
 #include "io/file.hpp"
 #include "io/output.hpp"
 #include "io/progress.hpp"
+#include "static/sla_run.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -23,35 +25,6 @@ namespace fs = std::filesystem;
 namespace mcafrac {
 
 namespace {
-
-double component(const Reaction& r, Component c) {
-    return c == Component::x ? r.fx : (c == Component::y ? r.fy : r.torque);
-}
-
-/// Throws ConfigError(option, …) unless a file can be created in `dir`.
-void check_writable(const std::string& dir, const std::string& option) {
-    std::error_code ec;
-    const std::string probe = dir + "/.mcafrac-write-test";
-    if (std::FILE* f = std::fopen(probe.c_str(), "w"))
-        std::fclose(f), fs::remove(probe, ec);
-    else
-        throw ConfigError(option, "output directory '" + dir + "' is not writable");
-}
-
-/// Creates `dir` and removes the outputs of an earlier run in it.
-void prepare_directory(const std::string& dir) {
-    std::error_code ec;
-    fs::create_directories(dir, ec);
-    if (ec || !fs::is_directory(dir))
-        throw ConfigError("--out", "cannot create output directory '" + dir + "': " + ec.message());
-    check_writable(dir, "--out");
-    for (const char* name :
-         {"load.csv", "summary.json", "config.resolved.toml", "elements.pvd", "pairs.pvd",
-          "broken_pairs.csv", "profile.csv", checkpoint_file, checkpoint_previous_file})
-        fs::remove(fs::path(dir) / name, ec);
-    fs::remove_all(fs::path(dir) / "vtu", ec);
-    fs::create_directories(fs::path(dir) / "vtu", ec);
-}
 
 /// The state arrays of a checkpoint must come with the constants that the configuration
 /// builds: same counts, topology, masses, materials, bodies, constraints, reference positions.
@@ -83,9 +56,7 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
 
     // The resolved configuration holds the values actually used, so that re-running it
     // reproduces this run exactly.
-    Config cfg = cfg_in;
-    cfg.loading.velocity = ex.motion.velocity;
-    cfg.loading.ramp_time = ex.motion.ramp_time;
+    const Config cfg = resolved_config(cfg_in, ex);
     const std::string resolved = to_toml(cfg);
     if (ck) {
         if (resolved != ck->config_text)
@@ -100,17 +71,6 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
     const Lattice& lat = sim.lattice();
     const long load_every = std::max(1L, ex.total_steps / std::max(1, cfg.output.load_rows));
     const int frames = cfg.output.snapshots;
-    const std::vector<std::string> load_columns = {"step",
-                                                   "time_s",
-                                                   "displacement_m",
-                                                   "force_N_per_m",
-                                                   "nominal_stress_Pa",
-                                                   "support_force_N_per_m",
-                                                   "kinetic_energy_J_per_m",
-                                                   "elastic_energy_J_per_m",
-                                                   "broken_pairs"};
-    const std::vector<std::string> broken_columns = {"step", "time_s",          "i",   "j", "x_m",
-                                                     "y_m",  "criterion_value", "kind"};
     // A resumed run keeps the rows up to the checkpoint and appends after them.
     auto open_csv = [&](const char* name, const std::vector<std::string>& columns,
                         std::uint64_t bytes, std::uint64_t rows) {
@@ -123,10 +83,10 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
             throw CheckpointError(e.what());
         }
     };
-    const auto load = open_csv("load.csv", load_columns, ck ? ck->loop.load_bytes : 0,
+    const auto load = open_csv("load.csv", load_columns(), ck ? ck->loop.load_bytes : 0,
                                ck ? ck->loop.load_rows : 0);
-    const auto broken = open_csv("broken_pairs.csv", broken_columns, ck ? ck->loop.broken_bytes : 0,
-                                 ck ? ck->loop.broken_rows : 0);
+    const auto broken = open_csv("broken_pairs.csv", broken_pairs_columns(),
+                                 ck ? ck->loop.broken_bytes : 0, ck ? ck->loop.broken_rows : 0);
     PvdSeries element_series((dir / "elements.pvd").string());
     PvdSeries pair_series((dir / "pairs.pvd").string());
     int frame = 0;
@@ -154,15 +114,8 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
     };
 
     auto log_breaks = [&]() {
-        for (const BreakEvent& b : sim.last_breaks()) {
-            const int i = sim.pr.i[b.pair], j = sim.pr.j[b.pair];
-            char buf[256];
-            std::snprintf(buf, sizeof buf, "%ld,%.10g,%d,%d,%.10g,%.10g,%.10g,%s", sim.steps(),
-                          sim.time(), i, j, 0.5 * (sim.el.x[i] + sim.el.x[j]),
-                          0.5 * (sim.el.y[i] + sim.el.y[j]), b.index,
-                          sim.pr.interface[b.pair] ? "interface" : "bulk");
-            broken->line(buf);
-        }
+        for (const BreakEvent& b : sim.last_breaks())
+            broken->line(broken_pair_line(sim, sim.steps(), sim.time(), b.pair, b.index));
     };
 
     // Records before the first break, for the quasi-static check: kinetic, elastic, top and
@@ -184,12 +137,9 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
         c_p_max = std::max(c_p_max, c.c_p);
     const double speed_limit = 0.1 * c_p_max; // a strain of order 0.1: far beyond small strain
 
-    std::fprintf(stderr, "mcafrac: %s: %zu elements (", opt.config_name.c_str(), sim.el.n);
-    for (std::size_t b = 0; b < lat.body_names.size(); ++b)
-        std::fprintf(stderr, "%s%s %zu in %d rows", b ? ", " : "", lat.body_names[b].c_str(),
-                     lat.count_in_body(int(b)), lat.rows_in_body(int(b)));
-    std::fprintf(stderr, "), %zu pairs, dt = %.4g s (%.2f of critical), %ld steps\n", sim.pr.m,
-                 sim.time_step(), sim.time_step() / ex.critical_time_step, ex.total_steps);
+    print_sample(opt.config_name, sim);
+    std::fprintf(stderr, ", dt = %.4g s (%.2f of critical), %ld steps\n", sim.time_step(),
+                 sim.time_step() / ex.critical_time_step, ex.total_steps);
 
     LoadMonitor monitor(cfg.run.detachment_fraction, ex.detachment_hold);
     bool profile_written = false;
@@ -385,34 +335,16 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
         j["signal"] = StopSignals::name(stopped_by);
         j["checkpoint"] = checkpoint_file;
     }
+    j["solver"] = "explicit";
     j["config"] = opt.config_name;
-    j["elements"] = sim.el.n;
-    for (std::size_t b = 0; b < lat.body_names.size(); ++b) {
-        j["elements_per_body"][lat.body_names[b]] = lat.count_in_body(int(b));
-        j["rows_per_body"][lat.body_names[b]] = lat.rows_in_body(int(b));
-    }
-    std::size_t interface_pairs = 0;
-    for (std::size_t p = 0; p < sim.pr.m; ++p)
-        interface_pairs += sim.pr.interface[p];
-    j["pairs"] = sim.pr.m;
-    j["interface_pairs"] = interface_pairs;
+    describe_sample(j, sim);
     j["steps"] = sim.steps();
     j["time_step_s"] = sim.time_step();
     j["critical_time_step_s"] = ex.critical_time_step;
     j["end_time_s"] = sim.time();
-    j["final_displacement_m"] = ex.motion.displacement(sim.time());
-    j["loading_velocity_m_per_s"] = ex.motion.velocity;
-    j["ramp_time_s"] = ex.motion.ramp_time;
-    j["stop_reason"] = stop_reason;
-    j["peak_force_N_per_m"] = peak;
-    j["peak_nominal_stress_Pa"] = peak / ex.contact_width;
-    j["strength_Pa"] = peak / ex.contact_width;
-    j["displacement_at_peak_m"] = u_at_peak;
-    j["broken_pairs"] = sim.broken_pairs();
-    if (sim.broken_pairs() > 0)
-        j["initiation_stress_Pa"] = monitor.first_break_force() / ex.contact_width;
-    j["criterion"] = cfg.fracture.criterion;
-    j["threshold_factor"] = ex.threshold_factor;
+    describe_result(j, ex, cfg,
+                    {ex.motion.displacement(sim.time()), stop_reason, peak, u_at_peak,
+                     sim.broken_pairs(), monitor.first_break_force()});
     j["max_kinetic_to_elastic_before_break"] = max_ke_ratio;
     j["max_reaction_mismatch_before_break"] = max_mismatch;
     j["quasi_static"] = quasi_static;
@@ -448,6 +380,8 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
 } // namespace
 
 int run_experiment(const Config& cfg, const RunOptions& opt) {
+    if (cfg.run.solver == "quasi_static")
+        return run_quasi_static(cfg, opt);
     return run_from(cfg, opt, nullptr);
 }
 

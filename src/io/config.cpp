@@ -302,6 +302,7 @@ std::vector<Section> schema(Config& c) {
                      {"detachment_hold", &r.detachment_hold, "s", ge(0)},
                      {"checkpoint_every", &r.checkpoint_every, "", ge(0)},
                      {"checkpoint_interval", &r.checkpoint_interval, "s", ge(0)},
+                     {"solver", &r.solver, "", any(), {"explicit", "quasi_static"}},
                  }});
     s.push_back({{"output"},
                  {

@@ -92,6 +92,9 @@ struct Config {
         long checkpoint_every = 0;
         /// Write a checkpoint every this many seconds of wall time (0 = not by time).
         double checkpoint_interval = 0.0;
+        /// "explicit" (time stepping, default) | "quasi_static" (sequentially linear breaking,
+        /// docs/quasi_static.md)
+        std::string solver = "explicit";
         bool operator==(const Run&) const = default;
     } run;
 
