@@ -2,8 +2,8 @@
 """Checkpoint/resume tests of `mcafrac run` (issue 6, docs/robustness.md).
 
 Cases:
-  kill     SIGKILL a run at seeded random moments after its first checkpoint (5 kill points; two
-           of them kill the resumed run once more), resume each with `run --resume DIR`, and
+  kill     SIGKILL a run at seeded random points of its progress (load.csv rows, after its first
+           checkpoint; 5 kill points, two of which kill the resumed run once more), resume each with `run --resume DIR`, and
            compare every output with an uninterrupted run bit for bit: load.csv,
            broken_pairs.csv, profile.csv, elements.pvd, pairs.pvd, every vtu/*.vtu (the final
            frames hold the final state: positions, velocities, rotations, stresses, bond states,
@@ -64,15 +64,6 @@ def resume(out):
     return run([MCAFRAC, "run", "--resume", out, "-q"])
 
 
-def wait_for(path, proc, timeout=60):
-    t0 = time.monotonic()
-    while not os.path.exists(path):
-        if proc.poll() is not None or time.monotonic() - t0 > timeout:
-            return False
-        time.sleep(0.005)
-    return True
-
-
 def outputs(out):
     """Every output file of a run directory: relative path -> bytes (summary without wall)."""
     files = {}
@@ -118,19 +109,27 @@ def reference():
     return ref, time.monotonic() - t0
 
 
-def kill_once(out, args, rng, duration):
-    """Starts `args`, waits for a checkpoint, SIGKILLs after a random delay. True if killed."""
-    proc = start(args)
+def rows_of(out):
+    """Rows in load.csv so far (header excluded)."""
+    try:
+        with open(os.path.join(out, "load.csv"), "rb") as f:
+            return max(0, f.read().count(b"\n") - 1)
+    except FileNotFoundError:
+        return 0
+
+
+def kill_at(proc, out, rows):
+    """SIGKILLs `proc` once load.csv has `rows` rows and a checkpoint exists. The kill points
+    are progress points, not delays, so that a faster or slower machine kills at the same place
+    of the run. True if killed (False: the run ended first)."""
     ck = os.path.join(out, "checkpoint.bin")
-    if not wait_for(ck, proc):
-        proc.wait()
-        return False
-    time.sleep(rng.uniform(0.0, 0.7 * duration))
-    if proc.poll() is not None:
-        return False
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    return True
+    while proc.poll() is None:
+        if rows_of(out) >= rows and os.path.exists(ck):
+            proc.send_signal(signal.SIGKILL)
+            proc.wait()
+            return True
+        time.sleep(0.002)
+    return False
 
 
 def steps_of(out):
@@ -140,43 +139,35 @@ def steps_of(out):
 
 
 def case_kill():
-    ref, duration = reference()
+    ref, _ = reference()
+    total = rows_of(ref)
     rng = random.Random(20261216)
     identical = 0
     for k in range(5):
         out = os.path.join(WORK, f"kill{k}")
         shutil.rmtree(out, ignore_errors=True)
-        if not kill_once(out, run_args(out), rng, duration):
+        # A seeded kill point between 5 % and 85 % of the run's load rows.
+        first = rng.randint(total // 20, total * 85 // 100)
+        if not kill_at(start(run_args(out)), out, first):
             fail(f"kill point {k}: the run ended before it could be killed")
             continue
         at = steps_of(out)
         again = ""
-        if k % 2 == 1:  # kill the resumed run too
-            # The resumed run rewrites the checkpoint only at the next interval: wait for a new one.
-            before = os.stat(os.path.join(out, "checkpoint.bin")).st_mtime_ns
-            proc = start([MCAFRAC, "run", "--resume", out, "-q"])
-            t0 = time.monotonic()
-            while proc.poll() is None and time.monotonic() - t0 < 60:
-                try:
-                    if os.stat(os.path.join(out, "checkpoint.bin")).st_mtime_ns != before:
-                        break
-                except FileNotFoundError:
-                    pass
-                time.sleep(0.005)
-            time.sleep(rng.uniform(0.0, 0.3 * duration))
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGKILL)
-                again = f", killed again at load row step {steps_of(out)}"
-            proc.wait()
+        if k % 2 == 1:  # kill the resumed run too, further on
+            second = rng.randint(first + (total - first) // 4, total * 95 // 100)
+            if not kill_at(start([MCAFRAC, "run", "--resume", out, "-q"]), out, second):
+                fail(f"kill point {k}: the resumed run ended before it could be killed")
+                continue
+            again = f", killed again at load row step {steps_of(out)}"
         r = resume(out)
         if r.returncode != 0:
             fail(f"kill point {k}: resume exited {r.returncode}: {r.stderr}")
             continue
-        if compare(ref, out, f"kill point {k}"):
-            identical += 1
+        same = compare(ref, out, f"kill point {k}")
+        identical += same
         print(f"kill point {k}: killed after load row step {at}{again}; resumed; "
-              f"{'identical' if identical == k + 1 else 'DIFFERENT'}")
-    print(f"fault injection: 5 SIGKILL points, {identical} bit-identical")
+              f"{'identical' if same else 'DIFFERENT'}")
+    print(f"fault injection: 5 SIGKILL points (7 kills), {identical} bit-identical")
 
 
 def case_sigterm():
