@@ -94,8 +94,9 @@ void Sla::linear_solve() {
     const double tol = opt_.refinement_tolerance * std::sqrt(dot(b, b));
     const int m = 30;
     std::vector<std::vector<double>> V(m + 1, std::vector<double>(nf));
+    std::vector<std::vector<double>> Z(m); // M⁻¹ V_j, kept so that the update needs no solve
     std::vector<std::vector<double>> H(m + 1, std::vector<double>(m, 0.0));
-    std::vector<double> cs(m), sn(m), g(m + 1), w, z;
+    std::vector<double> cs(m), sn(m), g(m + 1), w;
     int iterations = 0;
     bool converged = false;
     while (iterations < opt_.max_refinement_iterations) {
@@ -113,8 +114,8 @@ void Sla::linear_solve() {
         g[0] = beta;
         int j = 0;
         for (; j < m && iterations < opt_.max_refinement_iterations; ++j, ++iterations) {
-            solver_.solve(V[j], z);
-            op(z, w);
+            solver_.solve(V[j], Z[j]);
+            op(Z[j], w);
             for (int i = 0; i <= j; ++i) {
                 H[i][j] = dot(w, V[i]);
                 for (std::int64_t k = 0; k < nf; ++k)
@@ -150,13 +151,9 @@ void Sla::linear_solve() {
                 t -= H[i][l] * y[l];
             y[i] = t / H[i][i];
         }
-        std::fill(w.begin(), w.end(), 0.0);
         for (int i = 0; i < j; ++i)
             for (std::int64_t k = 0; k < nf; ++k)
-                w[k] += y[i] * V[i][k];
-        solver_.solve(w, z);
-        for (std::int64_t k = 0; k < nf; ++k)
-            x[k] += z[k];
+                x[k] += y[i] * Z[i][k];
     }
     if (!converged)
         ++unconverged_solves_;

@@ -23,7 +23,7 @@ struct SlaOptions {
     /// as a factorisation (their round-off is then also reset).
     double refactor_time_ratio = 1.0;
     /// Iterative refinement until the residual is below this fraction of the right-hand side.
-    double refinement_tolerance = 1e-10;
+    double refinement_tolerance = 1e-8;
     int max_refinement_iterations = 15;
     int max_active_set_iterations = 50;
     /// Active-set rounds in which faces may also close or stick again (then only release).
