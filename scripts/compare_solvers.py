@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Cross-validation table of the explicit and quasi-static solvers (docs/quasi_static.md §6).
 
-Usage: compare_solvers.py DIR   where DIR holds run directories named
-{exp,qs}_{tension,shear}_e{E}_d{D} (each with load.csv and summary.json).
+Usage: compare_solvers.py DIR [PREFIX]   where DIR holds run directories named
+exp_{tension,shear}_e{E}_d{D} (explicit) and PREFIX_{tension,shear}_e{E}_d{D} (quasi-static,
+PREFIX default "qs"), each with load.csv and summary.json.
 Elastic stiffness: explicit = least-squares slope of force vs displacement over the rows before
 the first break that lie after twice the ramp time and above 20 % of the first-break force
 (F = kU + c; the offset takes the lag of the wave front); quasi-static = the unit solve's force.
@@ -26,14 +27,14 @@ def explicit_slope(run):
     return (n * suf - su * sf) / (n * suu - su * su)
 
 
-def main(d):
+def main(d, qs_prefix="qs"):
     print("| mode | e | d (mm) | stiffness explicit (N/m²) | quasi-static | diff | strength explicit (MPa) | quasi-static | diff | breaks expl./q-s | stop expl./q-s | wall expl./q-s (s) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for dd in ["2e-3", "1e-3", "5e-4"]:
         for mode in ["tension", "shear"]:
             for e in ["0.2", "1", "10"]:
                 xe = os.path.join(d, f"exp_{mode}_e{e}_d{dd}")
-                xq = os.path.join(d, f"qs_{mode}_e{e}_d{dd}")
+                xq = os.path.join(d, f"{qs_prefix}_{mode}_e{e}_d{dd}")
                 if not (os.path.exists(xe + "/summary.json") and os.path.exists(xq + "/summary.json")):
                     continue
                 se = json.load(open(xe + "/summary.json")); sq = json.load(open(xq + "/summary.json"))
@@ -45,4 +46,4 @@ def main(d):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else ".")
+    main(sys.argv[1] if len(sys.argv) > 1 else ".", sys.argv[2] if len(sys.argv) > 2 else "qs")
