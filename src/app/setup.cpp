@@ -51,7 +51,9 @@ double estimated_elements(const Config& cfg) {
 }
 
 double estimated_memory(const Config& cfg) {
-    return estimated_elements(cfg) * bytes_per_element_estimate;
+    const bool qs = cfg.run.solver == "quasi_static";
+    return estimated_elements(cfg) *
+           (qs ? quasi_static_bytes_per_element_estimate : bytes_per_element_estimate);
 }
 
 double available_memory() {
@@ -71,10 +73,11 @@ Experiment build_experiment(const Config& cfg, bool force) {
         if (have > 0 && need > 0.9 * have) {
             char buf[256];
             std::snprintf(buf, sizeof buf,
-                          "d = %g m gives about %.3g elements, needing about %.1f GiB, more than "
-                          "90 %% of the %.1f GiB available (use a larger element size, or --force)",
+                          "d = %g m gives about %.3g elements, needing about %.1f GiB with the "
+                          "%s solver, more than 90 %% of the %.1f GiB available (use a larger "
+                          "element size, or --force)",
                           cfg.geometry.element_size, estimated_elements(cfg), need / (1u << 30),
-                          have / (1u << 30));
+                          cfg.run.solver.c_str(), have / (1u << 30));
             throw ConfigError("geometry.element_size", buf);
         }
     }
