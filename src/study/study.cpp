@@ -3,6 +3,7 @@
 #include "app/signals.hpp"
 #include "io/checkpoint.hpp"
 #include "io/config.hpp"
+#include "io/file.hpp"
 #include "io/output.hpp"
 #include "io/progress.hpp"
 #include "study/corner.hpp"
@@ -146,11 +147,14 @@ std::string args_text(const RunSpec& r, const std::string& base) {
     return t;
 }
 
+/// The content of a file, or "" when it is missing or unreadable (an unfinished run's
+/// directory may lack any of its files).
 std::string read_text(const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
+    try {
+        return read_file(p.string());
+    } catch (const std::runtime_error&) {
+        return {};
+    }
 }
 
 /// An interrupted run of exactly these arguments that left a checkpoint to resume from.
