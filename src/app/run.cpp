@@ -91,16 +91,8 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
     PvdSeries pair_series((dir / "pairs.pvd").string());
     int frame = 0;
     auto snapshot = [&]() {
-        char name[64];
-        std::snprintf(name, sizeof name, "%s_%06d.vtu", "elements", frame);
-        write_vtu((dir / "vtu" / name).string(), element_grid(sim));
-        element_series.add(sim.time(), std::string("vtu/") + name);
-        if (cfg.output.pairs) {
-            std::snprintf(name, sizeof name, "%s_%06d.vtu", "pairs", frame);
-            write_vtu((dir / "vtu" / name).string(), pair_grid(sim));
-            pair_series.add(sim.time(), std::string("vtu/") + name);
-        }
-        ++frame;
+        write_frame(opt.out_dir, sim, sim.time(), cfg.output.pairs, frame, element_series,
+                    pair_series);
     };
     auto frame_due = [&](long step) {
         if (frames <= 0)

@@ -78,6 +78,20 @@ void describe_sample(nlohmann::ordered_json& j, const Simulation& sim) {
     j["interface_pairs"] = interface_pairs;
 }
 
+void write_frame(const std::string& dir, const Simulation& sim, double t, bool pairs, int& frame,
+                 PvdSeries& elements, PvdSeries& pair_series) {
+    char name[64];
+    std::snprintf(name, sizeof name, "elements_%06d.vtu", frame);
+    write_vtu((fs::path(dir) / "vtu" / name).string(), element_grid(sim));
+    elements.add(t, std::string("vtu/") + name);
+    if (pairs) {
+        std::snprintf(name, sizeof name, "pairs_%06d.vtu", frame);
+        write_vtu((fs::path(dir) / "vtu" / name).string(), pair_grid(sim));
+        pair_series.add(t, std::string("vtu/") + name);
+    }
+    ++frame;
+}
+
 void print_sample(const std::string& name, const Simulation& sim) {
     const Lattice& lat = sim.lattice();
     std::fprintf(stderr, "mcafrac: %s: %zu elements (", name.c_str(), sim.el.n);

@@ -6,6 +6,7 @@
 #include "app/run.hpp"
 #include "app/setup.hpp"
 #include "core/simulation.hpp"
+#include "io/vtu.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -55,6 +56,11 @@ struct RunResult {
 /// The result keys of summary.json, from final_displacement_m to threshold_factor.
 void describe_result(nlohmann::ordered_json& j, const Experiment& ex, const Config& cfg,
                      const RunResult& r);
+
+/// Writes VTU frame `frame` of `sim` (vtu/elements_NNNNNN.vtu, and vtu/pairs_NNNNNN.vtu when
+/// `pairs`) into `dir`, adds it to the series at time `t` (s) and increments `frame`.
+void write_frame(const std::string& dir, const Simulation& sim, double t, bool pairs, int& frame,
+                 PvdSeries& elements, PvdSeries& pair_series);
 
 /// The stderr line naming the sample at the start of a run.
 void print_sample(const std::string& name, const Simulation& sim);

@@ -81,17 +81,8 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     const double umax = cfg.run.max_displacement;
     auto snapshot = [&](double u) {
         qs::write_state(sla, u, sim);
-        char name[64];
-        const double t = time_at(ex.motion, u);
-        std::snprintf(name, sizeof name, "elements_%06d.vtu", frame);
-        write_vtu((dir / "vtu" / name).string(), element_grid(sim));
-        element_series.add(t, std::string("vtu/") + name);
-        if (cfg.output.pairs) {
-            std::snprintf(name, sizeof name, "pairs_%06d.vtu", frame);
-            write_vtu((dir / "vtu" / name).string(), pair_grid(sim));
-            pair_series.add(t, std::string("vtu/") + name);
-        }
-        ++frame;
+        write_frame(dir.string(), sim, time_at(ex.motion, u), cfg.output.pairs, frame,
+                    element_series, pair_series);
     };
     // Frames: the unloaded state, the first break, then one each time the displacement passes a
     // multiple of max_displacement/(snapshots − 1), and the last state.
