@@ -303,6 +303,8 @@ std::vector<Section> schema(Config& c) {
                      {"checkpoint_every", &r.checkpoint_every, "", ge(0)},
                      {"checkpoint_interval", &r.checkpoint_interval, "s", ge(0)},
                      {"solver", &r.solver, "", any(), {"explicit", "quasi_static"}},
+                     {"zone", &r.zone, "", any(), {"auto", "all"}},
+                     {"zone_margin", &r.zone_margin, "m", ge(0)},
                  }});
     s.push_back({{"output"},
                  {

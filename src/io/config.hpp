@@ -95,6 +95,11 @@ struct Config {
         /// "explicit" (time stepping, default) | "quasi_static" (sequentially linear breaking,
         /// docs/quasi_static.md)
         std::string solver = "explicit";
+        /// Quasi-static breaking zone: "auto" (the driven body and the other bodies within
+        /// zone_margin of the contact; the problem is condensed onto it and a pair outside that
+        /// would break grows it) | "all" (no condensation). docs/quasi_static.md §4.2
+        std::string zone = "auto";
+        double zone_margin = 0.0; ///< m; 0 = automatic (a quarter of the contact width)
         bool operator==(const Run&) const = default;
     } run;
 

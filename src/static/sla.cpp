@@ -16,11 +16,104 @@ Sla::Sla(const Simulation& sim, SlaOptions opt)
     const Model& md = model_.model();
     const PairConstants k0 = md.pair_constants(0, 0);
     reg_ = opt_.regularization * md.S * k0.inv_c;
-    refactorize();
+    if (opt_.zone.empty())
+        refactorize();
+    else
+        setup_zone();
+}
+
+void Sla::set_zone(std::vector<std::uint8_t> zone) {
+    cond_.reset(); // its factor first: the new one may be large
+    solver_.reset();
+    opt_.zone = std::move(zone);
+    if (opt_.zone.empty()) {
+        variable_.clear();
+        zone_count_ = 0;
+        refactorize();
+    } else {
+        setup_zone();
+    }
+}
+
+std::vector<double> Sla::driven_unit() const {
+    std::vector<double> u(model_.dofs(), 0.0);
+    const int comp = static_cast<int>(opt_.driven);
+    for (const int e : opt_.driven_elements)
+        u[3 * e + comp] = 1.0;
+    return u;
+}
+
+void Sla::setup_zone() {
+    const std::size_t n = model_.elements(), m = model_.pairs();
+    std::vector<std::uint8_t> zone = opt_.zone;
+    zone.resize(n, 0);
+    for (const int e : opt_.driven_elements) // the reaction is evaluated on the zone
+        zone[e] = 1;
+    zone_count_ = std::size_t(std::count(zone.begin(), zone.end(), 1));
+    variable_.assign(m, 0);
+    for (std::size_t p = 0; p < m; ++p)
+        variable_[p] = zone[model_.pair_i(p)] && zone[model_.pair_j(p)];
+    // T = the zone and two rings: the variable terms (pairs of the zone, many-body terms of
+    // their elements) live on the zone and one ring, and the state of the zone (its element
+    // tensors) depends on the displacements up to the second ring.
+    std::vector<std::uint8_t> t_el = zone;
+    for (int ring = 0; ring < 2; ++ring) {
+        std::vector<std::uint8_t> next = t_el;
+        for (std::size_t p = 0; p < m; ++p)
+            if (t_el[model_.pair_i(p)] || t_el[model_.pair_j(p)])
+                next[model_.pair_i(p)] = next[model_.pair_j(p)] = 1;
+        t_el = std::move(next);
+    }
+    tdofs_ = FreeDofs(model_, t_el);
+    op_region_ = model_.make_region(t_el);
+    state_region_ = model_.make_region(zone);
+    const std::int64_t nf = free_.size(), nt = tdofs_.size();
+    std::vector<std::uint8_t> in_t(nf, 0);
+    std::vector<std::int64_t> tmap(nf, -1);
+    for (std::int64_t k = 0; k < nf; ++k) {
+        tmap[k] = tdofs_.index[free_.global[k]];
+        in_t[k] = tmap[k] >= 0;
+    }
+    std::vector<double> ku;
+    model_.apply(driven_unit(), ku);
+    SparseUpper k0_tt;
+    std::vector<double> b(nf);
+    for (std::int64_t k = 0; k < nf; ++k)
+        b[k] = -ku[free_.global[k]];
+    {
+        const SparseUpper k0 = assemble(model_, free_, reg_);
+        cond_ = std::make_unique<Condensation>(k0, in_t, b);
+        k0_tt = restrict_upper(k0, tmap, nt);
+    }
+    d0_ = add_upper(cond_->schur(), 1.0, k0_tt, -1.0);
+    for (std::int64_t k = 0; k < nt; ++k)
+        if (cond_->t_free()[k] != free_.index[tdofs_.global[k]])
+            throw std::logic_error("qs::Sla: T numbering mismatch");
+    b0_t_.resize(nt);
+    for (std::int64_t k = 0; k < nt; ++k)
+        b0_t_[k] = b[cond_->t_free()[k]];
+    zero_u_.assign(model_.dofs(), 0.0);
+    u_ = driven_unit();
+    model_.evaluate(u_, work_); // sizes the work state for the region calls
+    model_.evaluate(u_, state_);
+    model_.element_tensors(state_, tensors_);
+    // The pattern of S ∪ K_TT, the one of every later refactorisation (analysed once).
+    solver_.factorize(add_upper(d0_, 1.0, k0_tt, 1.0));
+    update_seconds_at_factor_ = solver_.stats().update_s;
 }
 
 void Sla::refactorize() {
-    solver_.factorize(assemble(model_, free_, reg_));
+    if (!cond_) {
+        solver_.factorize(assemble(model_, free_, reg_));
+    } else {
+        // S' = (S − K_TT(initial faces)) + K_TT(current faces).
+        const std::int64_t nf = free_.size();
+        std::vector<std::int64_t> tmap(nf);
+        for (std::int64_t k = 0; k < nf; ++k)
+            tmap[k] = tdofs_.index[free_.global[k]];
+        const SparseUpper kt = restrict_upper(assemble(model_, free_, reg_), tmap, tdofs_.size());
+        solver_.factorize(add_upper(d0_, 1.0, kt, 1.0));
+    }
     update_seconds_at_factor_ = solver_.stats().update_s;
 }
 
@@ -48,7 +141,7 @@ void Sla::change_face(std::size_t p, Face f, bool unbond) {
         return;
     }
     try {
-        solver_.modify(new_terms, old_terms, free_);
+        solver_.modify(new_terms, old_terms, cond_ ? tdofs_ : free_);
     } catch (const std::runtime_error&) {
         // A downdate that loses positive definiteness to round-off (a fragment coming loose
         // leaves only the regularisation): factorise the current matrix afresh.
@@ -58,15 +151,21 @@ void Sla::change_face(std::size_t p, Face f, bool unbond) {
 
 void Sla::linear_solve() {
     const std::size_t ndof = model_.dofs();
-    std::vector<double> u(ndof, 0.0), ku;
-    const int comp = static_cast<int>(opt_.driven);
-    for (const int e : opt_.driven_elements)
-        u[3 * e + comp] = 1.0;
-    model_.apply(u, ku);
-    const std::int64_t nf = free_.size();
+    // The unknowns: the free DOFs, or with a zone the T DOFs of the condensed problem.
+    const FreeDofs& space = cond_ ? tdofs_ : free_;
+    const std::int64_t nf = space.size();
+    std::vector<double> ku(ndof, 0.0);
     std::vector<double> b(nf), x, r(nf), dx;
-    for (std::int64_t k = 0; k < nf; ++k)
-        b[k] = -ku[free_.global[k]];
+    const std::vector<double> u1 = driven_unit();
+    if (!cond_) {
+        model_.apply(u1, ku);
+        for (std::int64_t k = 0; k < nf; ++k)
+            b[k] = -ku[free_.global[k]];
+    } else { // b̃_T of the initial faces plus the change of the T part of b
+        model_.apply(u1, ku, work_, op_region_);
+        for (std::int64_t k = 0; k < nf; ++k)
+            b[k] = cond_->reduced_rhs()[k] + (-ku[tdofs_.global[k]] - b0_t_[k]);
+    }
     double bnorm = 0;
     for (const double v : b)
         bnorm = std::max(bnorm, std::abs(v));
@@ -75,14 +174,27 @@ void Sla::linear_solve() {
     // plain iterative refinement when nothing slides (the factor carries only the round-off of
     // its updates) and converges in a few iterations when the friction terms are a low-rank
     // perturbation.
-    std::vector<double> uu(ndof, 0.0), kv;
+    // With a zone: S' v = S v + (K_TT(current) − K_TT(initial)) v, the current part matrix-free
+    // on the T region (v is zero outside T).
+    std::vector<double> uu(ndof, 0.0), kv(ndof, 0.0), dv;
     auto op = [&](const std::vector<double>& v, std::vector<double>& out) {
-        for (std::int64_t k = 0; k < nf; ++k)
-            uu[free_.global[k]] = v[k];
-        model_.apply(uu, kv);
         out.resize(nf);
+        if (!cond_) {
+            for (std::int64_t k = 0; k < nf; ++k)
+                uu[free_.global[k]] = v[k];
+            model_.apply(uu, kv);
+            for (std::int64_t k = 0; k < nf; ++k)
+                out[k] = kv[free_.global[k]] + regularization(model_, free_, k, reg_) * v[k];
+            return;
+        }
         for (std::int64_t k = 0; k < nf; ++k)
-            out[k] = kv[free_.global[k]] + regularization(model_, free_, k, reg_) * v[k];
+            zero_u_[tdofs_.global[k]] = v[k];
+        model_.apply(zero_u_, kv, work_, op_region_);
+        for (std::int64_t k = 0; k < nf; ++k)
+            zero_u_[tdofs_.global[k]] = 0.0;
+        multiply_upper(d0_, v, dv);
+        for (std::int64_t k = 0; k < nf; ++k)
+            out[k] = dv[k] + kv[tdofs_.global[k]] + regularization(model_, tdofs_, k, reg_) * v[k];
     };
     auto dot = [&](const std::vector<double>& p, const std::vector<double>& q) {
         double sum = 0;
@@ -160,17 +272,49 @@ void Sla::linear_solve() {
     if (std::getenv("MCAFRAC_QS_DEBUG"))
         std::fprintf(stderr, "qs: linear solve, %d GMRES iterations%s\n", iterations,
                      converged ? "" : " (not converged)");
+    if (cond_) {
+        // The state of the zone only (it depends on u within T); the rest after the active set.
+        for (std::int64_t k = 0; k < nf; ++k)
+            u_[tdofs_.global[k]] = x[k];
+        model_.evaluate(u_, state_, &state_region_);
+        model_.element_tensors(state_, tensors_, &state_region_);
+        return;
+    }
+    std::vector<double> u = u1;
     for (std::int64_t k = 0; k < nf; ++k)
         u[free_.global[k]] = x[k];
     u_ = std::move(u);
     model_.evaluate(u_, state_);
     model_.element_tensors(state_, tensors_);
-    model_.apply(u_, ku);
+    reactions();
+}
+
+void Sla::reactions() {
+    const int comp = static_cast<int>(opt_.driven);
+    std::vector<double> f;
+    model_.internal_forces(state_, f);
     force_ = support_ = 0;
     for (const int e : opt_.driven_elements)
-        force_ += ku[3 * e + comp];
+        force_ -= f[3 * e + comp];
     for (const int e : opt_.support_elements)
-        support_ -= ku[3 * e + comp];
+        support_ += f[3 * e + comp];
+}
+
+void Sla::expand_and_check() {
+    const std::int64_t nt = tdofs_.size();
+    std::vector<double> xt(nt), xf;
+    for (std::int64_t k = 0; k < nt; ++k)
+        xt[k] = u_[tdofs_.global[k]];
+    cond_->expand(xt, xf);
+    for (std::int64_t k = 0; k < free_.size(); ++k)
+        u_[free_.global[k]] = xf[k];
+    model_.evaluate(u_, state_);
+    model_.element_tensors(state_, tensors_);
+    reactions();
+    for (std::size_t p = 0; p < model_.pairs(); ++p)
+        if (!variable_[p] && !model_.bonded(p) && model_.face(p) == Face::open &&
+            state_.sigma[p] < 0.0)
+            throw ZoneTooSmall(p, "an open face outside the breaking zone closes");
 }
 
 int Sla::solve() {
@@ -183,7 +327,7 @@ int Sla::solve() {
         // is compressive; a closed face sticks while |τ| ≤ μ|σ|, else it slides frictionless.
         std::vector<std::tuple<std::size_t, Face, int>> changes;
         for (std::size_t p = 0; p < model_.pairs(); ++p) {
-            if (model_.bonded(p))
+            if (model_.bonded(p) || (cond_ && !variable_[p]))
                 continue;
             const double s = state_.sigma[p], t = state_.tau[p];
             const Face cur = model_.face(p);
@@ -221,6 +365,8 @@ int Sla::solve() {
         }
         contact_changes_ += long(changes.size());
     }
+    if (cond_)
+        expand_and_check();
     return it;
 }
 
@@ -243,8 +389,11 @@ double Sla::critical(std::vector<std::size_t>& pairs) const {
     if (!(fmax > 0.0))
         return 0.0;
     for (std::size_t p = 0; p < model_.pairs(); ++p)
-        if (f[p] >= fmax * (1.0 - opt_.tie))
+        if (f[p] >= fmax * (1.0 - opt_.tie)) {
+            if (cond_ && !variable_[p])
+                throw ZoneTooSmall(p, "a pair outside the breaking zone is the next to break");
             pairs.push_back(p);
+        }
     return fmax;
 }
 

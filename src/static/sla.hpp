@@ -7,6 +7,9 @@
 #include "static/solver.hpp"
 #include "static/stiffness.hpp"
 
+#include <memory>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace mcafrac::qs {
@@ -29,6 +32,18 @@ struct SlaOptions {
     /// Active-set rounds in which faces may also close or stick again (then only release).
     int free_active_set_iterations = 5;
     SolverOptions solver;
+    /// Elements of the breaking zone (per element; empty = the whole sample): only pairs with
+    /// both elements in it may break or change contact state, and the static problem is
+    /// condensed onto it (docs/quasi_static.md §4.2). A pair outside that becomes critical, or an
+    /// open face outside that closes, raises ZoneTooSmall.
+    std::vector<std::uint8_t> zone;
+};
+
+/// A pair outside the breaking zone reached its threshold first, or an open face outside it
+/// closed: the zone must grow (the run would otherwise not be the exact one).
+struct ZoneTooSmall : std::runtime_error {
+    std::size_t pair;
+    ZoneTooSmall(std::size_t p, const std::string& what) : std::runtime_error(what), pair(p) {}
 };
 
 class Sla {
@@ -45,6 +60,11 @@ public:
     double critical(std::vector<std::size_t>& pairs) const;
     /// Failure index of pair p at the unit load (bonded pairs).
     double failure_index(std::size_t p) const;
+    /// Replaces the breaking zone (empty: none) and condenses again at the current face states;
+    /// call solve() afterwards. Exact at any time: what was broken so far was checked to be the
+    /// uncondensed sequence (ZoneTooSmall is raised before a break, or by the solve it
+    /// invalidates).
+    void set_zone(std::vector<std::uint8_t> zone);
     /// Breaks the pairs (the factorisation is updated; call solve() afterwards).
     void break_pairs(const std::vector<std::size_t>& pairs);
 
@@ -59,6 +79,11 @@ public:
     const LinearState& state() const { return state_; }
     const std::vector<Stress>& tensors() const { return tensors_; }
     const SolverStats& solver_stats() const { return solver_.stats(); }
+    /// The condensation (nullptr without a zone).
+    const Condensation* condensation() const { return cond_.get(); }
+    /// Elements in the zone, DOFs of the condensed problem (0, 0 without a zone).
+    std::size_t zone_elements() const { return zone_count_; }
+    std::int64_t condensed_dofs() const { return cond_ ? cond_->t_size() : 0; }
     long active_set_changes() const { return contact_changes_; }
     bool active_set_converged() const { return active_set_converged_; }
     /// Linear solves whose refinement (friction iteration) did not reach the tolerance.
@@ -69,6 +94,13 @@ public:
 
 private:
     void refactorize();
+    void setup_zone();
+    /// Unit-displacement vector of the driven DOFs (per DOF).
+    std::vector<double> driven_unit() const;
+    /// After a zone solve: the full solution, its state, and the zone check.
+    void expand_and_check();
+    /// force_ and support_ from the current (full) state.
+    void reactions();
     void change_face(std::size_t p, Face f, bool unbond);
     void linear_solve();
 
@@ -87,6 +119,16 @@ private:
     long unconverged_solves_ = 0;
     long active_set_violations_ = 0;
     bool active_set_converged_ = true;
+    // Zone (condensed) mode.
+    std::vector<std::uint8_t> variable_; ///< per pair: may change state (both elements in zone)
+    std::size_t zone_count_ = 0;
+    std::unique_ptr<Condensation> cond_;
+    FreeDofs tdofs_;                  ///< T numbering per global DOF
+    Region op_region_, state_region_; ///< cores: the T elements, the zone elements
+    SparseUpper d0_; ///< S − K_TT(initial faces, regularised), T numbering: S' = d0_ + K_TT(now)
+    std::vector<double> b0_t_;   ///< initial T part of the right-hand side
+    std::vector<double> zero_u_; ///< all-zero DOF vector, written and reset on T only
+    LinearState work_;
 };
 
 } // namespace mcafrac::qs

@@ -51,6 +51,31 @@ double peak_rss() {
     return 0.0;
 }
 
+/// The breaking zone of run.zone = "auto": every element of the driven body, and the elements of
+/// the other bodies within `margin` of the box around the interface pairs (the contact).
+std::vector<std::uint8_t> breaking_zone(const Simulation& sim, const Experiment& ex,
+                                        double margin) {
+    const Lattice& lat = sim.lattice();
+    const std::size_t n = sim.el.n;
+    std::vector<std::uint8_t> zone(n, 0);
+    const int driven_body = lat.body.at(std::size_t(lat.groups.at(ex.driven_group).at(0)));
+    double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+    for (std::size_t p = 0; p < sim.pr.m; ++p)
+        if (sim.pr.interface[p])
+            for (const int e : {sim.pr.i[p], sim.pr.j[p]}) {
+                x0 = std::min(x0, sim.el.x_ref[e]);
+                x1 = std::max(x1, sim.el.x_ref[e]);
+                y0 = std::min(y0, sim.el.y_ref[e]);
+                y1 = std::max(y1, sim.el.y_ref[e]);
+            }
+    for (std::size_t e = 0; e < n; ++e) {
+        const double dx = std::max({x0 - sim.el.x_ref[e], 0.0, sim.el.x_ref[e] - x1});
+        const double dy = std::max({y0 - sim.el.y_ref[e], 0.0, sim.el.y_ref[e] - y1});
+        zone[e] = lat.body[e] == driven_body || std::hypot(dx, dy) <= margin;
+    }
+    return zone;
+}
+
 } // namespace
 
 int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
@@ -67,7 +92,59 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     so.driven_elements = lat.groups.at(ex.driven_group);
     so.support_elements = lat.groups.at(ex.support_group);
     so.rule = sim.fracture();
+    // The breaking zone (docs/quasi_static.md §4.2), grown in place when a pair outside it would
+    // break, so that the result is the uncondensed one.
+    bool any_interface = false;
+    for (std::size_t p = 0; p < sim.pr.m && !any_interface; ++p)
+        any_interface = sim.pr.interface[p] != 0;
+    bool use_zone = cfg.run.zone == "auto" && any_interface && sim.fracture().enabled();
+    double margin = cfg.run.zone_margin > 0 ? cfg.run.zone_margin : 0.25 * ex.contact_width;
+    int zone_growths = 0;
+    auto zone_for = [&](double mg) {
+        std::vector<std::uint8_t> z;
+        if (use_zone) {
+            z = breaking_zone(sim, ex, mg);
+            if (std::count(z.begin(), z.end(), 1) == std::ptrdiff_t(sim.el.n)) {
+                use_zone = false; // the zone covers the sample: no condensation
+                z.clear();
+            }
+        }
+        return z;
+    };
+    so.zone = zone_for(margin);
     qs::Sla sla(sim, so);
+    auto describe_zone = [&] {
+        if (sla.condensation())
+            std::fprintf(stderr,
+                         "mcafrac: breaking zone of %zu elements (margin %.4g m), condensed "
+                         "problem of %lld DOFs\n",
+                         sla.zone_elements(), margin, (long long)sla.condensed_dofs());
+        else if (zone_growths > 0)
+            std::fprintf(stderr, "mcafrac: the breaking zone is the whole sample\n");
+    };
+    describe_zone();
+    // Runs f (a solve or the search for the next break); a pair outside the zone that would
+    // break, or an open face outside it that would close, doubles the margin and condenses again
+    // at the current state, which is exact (docs/quasi_static.md §4.2).
+    auto guarded = [&](auto&& f) {
+        while (true) {
+            try {
+                return f();
+            } catch (const qs::ZoneTooSmall& z) {
+                const int i = sim.pr.i[z.pair], j = sim.pr.j[z.pair];
+                std::fprintf(stderr,
+                             "mcafrac: %s (pair %d-%d at x = %.4g m, y = %.4g m); the zone "
+                             "margin grows from %.4g m to %.4g m\n",
+                             z.what(), i, j, 0.5 * (sim.el.x_ref[i] + sim.el.x_ref[j]),
+                             0.5 * (sim.el.y_ref[i] + sim.el.y_ref[j]), margin, 2 * margin);
+                margin *= 2;
+                ++zone_growths;
+                sla.set_zone(zone_for(margin));
+                describe_zone();
+                sla.solve();
+            }
+        }
+    };
     const double t_setup =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 
@@ -95,7 +172,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                   0.5 * f * u, double(broken_total)});
     };
 
-    sla.solve();
+    guarded([&] { return sla.solve(); });
     ++solves;
     const double initial_stiffness = sla.force();
     record(0.0);
@@ -108,7 +185,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     std::string stop_reason = "max_displacement";
     std::vector<std::size_t> crit;
     while (true) {
-        const double fmax = sla.critical(crit);
+        const double fmax = guarded([&] { return sla.critical(crit); });
         const double u_next = fmax > 0 ? std::max(u, 1.0 / fmax) : INFINITY;
         if (u_next >= umax) {
             u = umax;
@@ -135,7 +212,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                 broken_pair_line(sim, solves, time_at(ex.motion, u), p, u * sla.failure_index(p)));
         sla.break_pairs(crit);
         broken_total += long(crit.size());
-        sla.solve();
+        guarded([&] { return sla.solve(); });
         ++solves;
         record(u);
         if (frames > 1 && u >= next_frame_u) {
@@ -182,6 +259,23 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                            {"rank_one_updates", st.updates}};
     j["factor_nonzeros"] = st.nnz_factor;
     j["cholmod_peak_bytes"] = st.peak_bytes;
+    if (const qs::Condensation* c = sla.condensation()) {
+        j["zone"] = {{"elements", sla.zone_elements()},
+                     {"margin_m", margin},
+                     {"growths", zone_growths},
+                     {"condensed_dofs", sla.condensed_dofs()},
+                     {"condensed_nonzeros", double(c->schur().row.size())},
+                     {"dropped_round_off_entries", c->dropped_entries()},
+                     {"analyze_seconds", c->analyze_seconds()},
+                     {"factorize_seconds", c->factor_seconds()},
+                     {"factor_nonzeros", c->nnz_factor()},
+                     {"factor_gflop", c->flops() * 1e-9},
+                     {"cholmod_peak_bytes", c->peak_bytes()},
+                     {"expansions", c->expansions()},
+                     {"expand_seconds", c->expand_seconds()}};
+    } else {
+        j["zone"] = {{"elements", sim.el.n}, {"growths", zone_growths}};
+    }
     j["peak_rss_bytes"] = peak_rss();
     write_text_atomic((dir / "summary.json").string(), j.dump(2) + "\n");
     std::printf("strength %.6g Pa (peak force %.6g N/m at displacement %.4g m), %ld broken pairs, "

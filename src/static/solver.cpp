@@ -1,15 +1,42 @@
 #include "static/solver.hpp"
 
 #include <suitesparse/cholmod.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 
 namespace mcafrac::qs {
 
 namespace {
+
+/// One BLAS thread while in scope. The supernodal triangular solves call BLAS-2 on small blocks,
+/// where a threaded BLAS (OpenBLAS built with OpenMP follows omp_get_max_threads()) only adds
+/// synchronisation, and much of it under load; the factorisations keep every thread.
+class SingleBlasThread {
+public:
+#ifdef _OPENMP
+    SingleBlasThread() : saved_(omp_get_max_threads()) {
+        omp_set_num_threads(1);
+    }
+    ~SingleBlasThread() {
+        omp_set_num_threads(saved_);
+    }
+#else
+    SingleBlasThread() = default;
+#endif
+    SingleBlasThread(const SingleBlasThread&) = delete;
+    SingleBlasThread& operator=(const SingleBlasThread&) = delete;
+
+private:
+    int saved_ = 1;
+};
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -44,6 +71,17 @@ FreeDofs::FreeDofs(const StaticModel& m) {
                 index[3 * e + c] = std::int64_t(global.size());
                 global.push_back(int(3 * e + c));
             }
+}
+
+FreeDofs::FreeDofs(const StaticModel& m, const std::vector<std::uint8_t>& elements) {
+    index.assign(m.dofs(), -1);
+    for (std::size_t e = 0; e < m.elements(); ++e)
+        if (elements[e])
+            for (int c = 0; c < 3; ++c)
+                if (!(m.prescribed(e) & (1u << c))) {
+                    index[3 * e + c] = std::int64_t(global.size());
+                    global.push_back(int(3 * e + c));
+                }
 }
 
 double regularization(const StaticModel& m, const FreeDofs& f, std::int64_t k, double reg) {
@@ -131,6 +169,60 @@ SparseUpper assemble(const StaticModel& m, const FreeDofs& f, double reg) {
     return a;
 }
 
+SparseUpper restrict_upper(const SparseUpper& a, const std::vector<std::int64_t>& map,
+                           std::int64_t size) {
+    SparseUpper out;
+    out.n = size;
+    out.col_ptr.assign(size + 1, 0);
+    for (std::int64_t col = 0; col < a.n; ++col) {
+        if (map[col] < 0)
+            continue;
+        for (std::int64_t q = a.col_ptr[col]; q < a.col_ptr[col + 1]; ++q)
+            if (map[a.row[q]] >= 0) {
+                out.row.push_back(map[a.row[q]]);
+                out.val.push_back(a.val[q]);
+            }
+        out.col_ptr[map[col] + 1] = std::int64_t(out.row.size());
+    }
+    for (std::int64_t k = 0; k < size; ++k)
+        out.col_ptr[k + 1] = std::max(out.col_ptr[k + 1], out.col_ptr[k]);
+    return out;
+}
+
+SparseUpper add_upper(const SparseUpper& a, double alpha, const SparseUpper& b, double beta) {
+    SparseUpper out;
+    out.n = a.n;
+    out.col_ptr.assign(a.n + 1, 0);
+    for (std::int64_t col = 0; col < a.n; ++col) {
+        std::int64_t p = a.col_ptr[col], q = b.col_ptr[col];
+        const std::int64_t pe = a.col_ptr[col + 1], qe = b.col_ptr[col + 1];
+        while (p < pe || q < qe) {
+            const std::int64_t ra = p < pe ? a.row[p] : a.n, rb = q < qe ? b.row[q] : a.n;
+            const std::int64_t r = std::min(ra, rb);
+            double v = 0;
+            if (ra == r)
+                v += alpha * a.val[p++];
+            if (rb == r)
+                v += beta * b.val[q++];
+            out.row.push_back(r);
+            out.val.push_back(v);
+        }
+        out.col_ptr[col + 1] = std::int64_t(out.row.size());
+    }
+    return out;
+}
+
+void multiply_upper(const SparseUpper& a, const std::vector<double>& x, std::vector<double>& y) {
+    y.assign(a.n, 0.0);
+    for (std::int64_t col = 0; col < a.n; ++col)
+        for (std::int64_t q = a.col_ptr[col]; q < a.col_ptr[col + 1]; ++q) {
+            const std::int64_t r = a.row[q];
+            y[r] += a.val[q] * x[col];
+            if (r != col)
+                y[col] += a.val[q] * x[r];
+        }
+}
+
 struct CholmodSolver::Impl {
     cholmod_common c;
     cholmod_factor* symbolic = nullptr;
@@ -189,6 +281,14 @@ void CholmodSolver::factorize(const SparseUpper& a) {
     stats_.peak_bytes = std::max(stats_.peak_bytes, double(c.memory_usage));
 }
 
+void CholmodSolver::reset() {
+    cholmod_common& c = impl_->c;
+    if (impl_->L)
+        cholmod_l_free_factor(&impl_->L, &c);
+    if (impl_->symbolic)
+        cholmod_l_free_factor(&impl_->symbolic, &c);
+}
+
 void CholmodSolver::solve(const std::vector<double>& b, std::vector<double>& x) {
     cholmod_common& c = impl_->c;
     const auto t0 = std::chrono::steady_clock::now();
@@ -200,6 +300,7 @@ void CholmodSolver::solve(const std::vector<double>& b, std::vector<double>& x) 
     B.x = const_cast<double*>(b.data());
     B.xtype = CHOLMOD_REAL;
     B.dtype = CHOLMOD_DOUBLE;
+    const SingleBlasThread one;
     cholmod_dense* X = cholmod_l_solve(CHOLMOD_A, impl_->L, &B, &c);
     if (!X)
         throw std::runtime_error("CHOLMOD solve failed");
@@ -251,6 +352,241 @@ void CholmodSolver::modify(const std::vector<RankOne>& add, const std::vector<Ra
     apply(up, 1);
     apply(down, 0);
     stats_.update_s += seconds_since(t0);
+}
+
+namespace {
+
+/// METIS order of the subgraph of the pattern of `k` on the DOFs with map[dof] ≥ 0 (map gives
+/// the subset index, ascending with the dof). Returns the subset indices in elimination order.
+std::vector<std::int64_t> metis_order(const SparseUpper& k, const std::vector<std::int64_t>& map,
+                                      std::int64_t size, cholmod_common& c) {
+    std::vector<std::int64_t> order(size);
+    if (size <= 2) {
+        for (std::int64_t q = 0; q < size; ++q)
+            order[q] = q;
+        return order;
+    }
+    std::vector<std::int64_t> cp(size + 1, 0), ri;
+    for (std::int64_t col = 0; col < k.n; ++col) {
+        if (map[col] < 0)
+            continue;
+        for (std::int64_t q = k.col_ptr[col]; q < k.col_ptr[col + 1]; ++q)
+            if (map[k.row[q]] >= 0)
+                ri.push_back(map[k.row[q]]);
+        cp[map[col] + 1] = std::int64_t(ri.size());
+    }
+    for (std::int64_t q = 0; q < size; ++q) // columns without entries keep the running count
+        cp[q + 1] = std::max(cp[q + 1], cp[q]);
+    cholmod_sparse a = sparse_view(std::size_t(size), std::size_t(size), cp.data(), ri.data(),
+                                   nullptr, ri.size(), 1);
+    a.xtype = CHOLMOD_PATTERN;
+    if (!cholmod_l_metis(&a, nullptr, 0, 1, order.data(), &c))
+        throw std::runtime_error("CHOLMOD/METIS ordering of a condensation block failed");
+    return order;
+}
+
+/// Entries of L_TT L_TTᵀ below this fraction of √(S_ii S_jj) are round-off of exact zeros.
+constexpr double drop_tolerance = 1e-12;
+
+} // namespace
+
+struct Condensation::Impl {
+    cholmod_common c;
+    cholmod_factor* L = nullptr;
+    std::int64_t n = 0, nr = 0;
+    std::vector<std::int64_t> perm;     ///< position → free index
+    std::vector<std::int64_t> pos_to_t; ///< position − nr → T index
+    std::vector<double> z;              ///< L⁻¹ P b, by position
+    // L_TT by position − nr, compressed columns (lower triangle).
+    std::vector<std::int64_t> lp, li;
+    std::vector<double> lx;
+    Impl() { cholmod_l_start(&c); }
+    ~Impl() {
+        if (L)
+            cholmod_l_free_factor(&L, &c);
+        cholmod_l_finish(&c);
+    }
+};
+
+Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>& in_t,
+                           const std::vector<double>& b)
+    : impl_(new Impl) {
+    Impl& im = *impl_;
+    cholmod_common& c = im.c;
+    c.print = 0;
+    const std::int64_t n = k.n;
+    im.n = n;
+    std::vector<std::int64_t> rmap(n, -1), tmap(n, -1), r_free;
+    for (std::int64_t q = 0; q < n; ++q) {
+        if (in_t[q]) {
+            tmap[q] = std::int64_t(t_free_.size());
+            t_free_.push_back(q);
+        } else {
+            rmap[q] = std::int64_t(r_free.size());
+            r_free.push_back(q);
+        }
+    }
+    const std::int64_t nr = std::int64_t(r_free.size()), nt = t_size();
+    im.nr = nr;
+    auto t0 = std::chrono::steady_clock::now();
+    // R first, T last: T is then closed under the elimination tree's ancestors, so that its
+    // block of L is the factor of the Schur complement.
+    im.perm.resize(n);
+    const auto ro = metis_order(k, rmap, nr, c);
+    const auto to = metis_order(k, tmap, nt, c);
+    for (std::int64_t q = 0; q < nr; ++q)
+        im.perm[q] = r_free[ro[q]];
+    im.pos_to_t.resize(nt);
+    for (std::int64_t q = 0; q < nt; ++q) {
+        im.perm[nr + q] = t_free_[to[q]];
+        im.pos_to_t[q] = to[q];
+    }
+    cholmod_sparse A = sparse_view(std::size_t(n), std::size_t(n), k.col_ptr.data(), k.row.data(),
+                                   k.val.data(), k.row.size(), 1);
+    c.nmethods = 1;
+    c.method[0].ordering = CHOLMOD_GIVEN;
+    c.postorder = 0; // a postorder could interleave R and T
+    c.supernodal = CHOLMOD_SUPERNODAL;
+    im.L = cholmod_l_analyze_p(&A, im.perm.data(), nullptr, 0, &c);
+    if (!im.L)
+        throw std::runtime_error("CHOLMOD analyze of the condensation failed");
+    const auto* lperm = static_cast<const std::int64_t*>(im.L->Perm);
+    for (std::int64_t q = 0; q < n; ++q)
+        if (lperm[q] != im.perm[q])
+            throw std::logic_error("qs::Condensation: CHOLMOD did not keep the given order");
+    analyze_s_ = seconds_since(t0);
+    t0 = std::chrono::steady_clock::now();
+    if (!cholmod_l_factorize(&A, im.L, &c) || c.status != CHOLMOD_OK)
+        throw std::runtime_error("CHOLMOD factorisation failed (matrix not positive definite?)");
+    flops_ = c.fl;
+    nnz_ = c.lnz;
+    // z = L⁻¹ P b.
+    cholmod_dense* B = cholmod_l_zeros(std::size_t(n), 1, CHOLMOD_REAL, &c);
+    double* bx = static_cast<double*>(B->x);
+    for (std::int64_t q = 0; q < n; ++q)
+        bx[q] = b[im.perm[q]];
+    cholmod_dense* Z = nullptr;
+    {
+        const SingleBlasThread one;
+        Z = cholmod_l_solve(CHOLMOD_L, im.L, B, &c);
+    }
+    if (!Z)
+        throw std::runtime_error("CHOLMOD solve failed");
+    const double* zx = static_cast<const double*>(Z->x);
+    im.z.assign(zx, zx + n);
+    cholmod_l_free_dense(&Z, &c);
+    cholmod_l_free_dense(&B, &c);
+    // L_TT out of the supernodes (columns ≥ nr; their rows are ≥ the column, hence in T).
+    const cholmod_factor& F = *im.L;
+    const auto* super = static_cast<const std::int64_t*>(F.super);
+    const auto* pi = static_cast<const std::int64_t*>(F.pi);
+    const auto* px = static_cast<const std::int64_t*>(F.px);
+    const auto* ls = static_cast<const std::int64_t*>(F.s);
+    const auto* lxv = static_cast<const double*>(F.x);
+    im.lp.assign(nt + 1, 0);
+    for (std::size_t sn = 0; sn < F.nsuper; ++sn) {
+        const std::int64_t k1 = super[sn], k2 = super[sn + 1], nrow = pi[sn + 1] - pi[sn];
+        for (std::int64_t j = std::max(k1, nr); j < k2; ++j) {
+            const std::int64_t jj = j - k1;
+            for (std::int64_t r = jj; r < nrow; ++r) {
+                const double v = lxv[px[sn] + jj * nrow + r];
+                if (v == 0.0)
+                    continue;
+                im.li.push_back(ls[pi[sn] + r] - nr);
+                im.lx.push_back(v);
+            }
+            im.lp[j - nr + 1] = std::int64_t(im.li.size());
+        }
+    }
+    // b̃_T = L_TT z_T, in the T numbering.
+    bt_.assign(nt, 0.0);
+    for (std::int64_t col = 0; col < nt; ++col)
+        for (std::int64_t q = im.lp[col]; q < im.lp[col + 1]; ++q)
+            bt_[im.pos_to_t[im.li[q]]] += im.lx[q] * im.z[nr + col];
+    // S = L_TT L_TTᵀ with the rows relabelled to the T numbering.
+    std::vector<std::int64_t> rows_t(im.li.size());
+    for (std::size_t q = 0; q < im.li.size(); ++q)
+        rows_t[q] = im.pos_to_t[im.li[q]];
+    cholmod_sparse Lt = sparse_view(std::size_t(nt), std::size_t(nt), im.lp.data(), rows_t.data(),
+                                    im.lx.data(), rows_t.size(), 0);
+    Lt.sorted = 0;
+    cholmod_sparse* C = cholmod_l_aat(&Lt, nullptr, 0, 1, &c);
+    if (!C)
+        throw std::runtime_error("CHOLMOD: Schur complement product failed");
+    cholmod_sparse* U = cholmod_l_copy(C, 1, 1, &c);
+    cholmod_l_free_sparse(&C, &c);
+    if (!U || !cholmod_l_sort(U, &c))
+        throw std::runtime_error("CHOLMOD: Schur complement copy failed");
+    const auto* up = static_cast<const std::int64_t*>(U->p);
+    const auto* ui = static_cast<const std::int64_t*>(U->i);
+    const auto* ux = static_cast<const double*>(U->x);
+    // L_TT L_TTᵀ has the pattern of the filled graph, but S = K_TT − K_TR K_RR⁻¹ K_RT is nonzero
+    // only on K_TT's pattern and among the T DOFs next to R: the other entries cancel exactly
+    // and come out as round-off, |S_ij| ~ 1e-16·√(S_ii S_jj). They are dropped (a relative
+    // change of the operator of ~1e-13, far below the 1e-8 refinement tolerance), which keeps
+    // the T problem as sparse as the physics makes it.
+    std::vector<double> diag(nt, 0.0);
+    for (std::int64_t col = 0; col < nt; ++col)
+        for (std::int64_t q = up[col]; q < up[col + 1]; ++q)
+            if (ui[q] == col)
+                diag[col] = std::abs(ux[q]);
+    schur_.n = nt;
+    schur_.col_ptr.assign(nt + 1, 0);
+    for (std::int64_t col = 0; col < nt; ++col) {
+        for (std::int64_t q = up[col]; q < up[col + 1]; ++q) {
+            const std::int64_t r = ui[q];
+            if (r != col && !(std::abs(ux[q]) > drop_tolerance * std::sqrt(diag[r] * diag[col])))
+                continue;
+            schur_.row.push_back(r);
+            schur_.val.push_back(ux[q]);
+        }
+        schur_.col_ptr[col + 1] = std::int64_t(schur_.row.size());
+    }
+    dropped_ = double(up[nt]) - double(schur_.row.size());
+    cholmod_l_free_sparse(&U, &c);
+    factor_s_ = seconds_since(t0);
+    peak_ = double(c.memory_usage);
+}
+
+Condensation::~Condensation() = default;
+
+void Condensation::expand(const std::vector<double>& xt, std::vector<double>& x_free) {
+    Impl& im = *impl_;
+    cholmod_common& c = im.c;
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::int64_t n = im.n, nr = im.nr, nt = t_size();
+    // V = [z_R; L_TTᵀ x_T]; Lᵀ W = V gives W_T = x_T and W_R = L_RR⁻ᵀ (z_R − L_TRᵀ x_T).
+    cholmod_dense* V = cholmod_l_zeros(std::size_t(n), 1, CHOLMOD_REAL, &c);
+    double* v = static_cast<double*>(V->x);
+    std::copy(im.z.begin(), im.z.begin() + nr, v);
+    for (std::int64_t col = 0; col < nt; ++col) {
+        double sum = 0;
+        for (std::int64_t q = im.lp[col]; q < im.lp[col + 1]; ++q)
+            sum += im.lx[q] * xt[im.pos_to_t[im.li[q]]];
+        v[nr + col] = sum;
+    }
+    const SingleBlasThread one;
+    cholmod_dense* W = cholmod_l_solve(CHOLMOD_Lt, im.L, V, &c);
+    if (!W)
+        throw std::runtime_error("CHOLMOD solve failed");
+    const double* w = static_cast<const double*>(W->x);
+    x_free.assign(n, 0.0);
+    for (std::int64_t q = 0; q < n; ++q)
+        x_free[im.perm[q]] = w[q];
+    if (std::getenv("MCAFRAC_QS_DEBUG")) {
+        double dmax = 0, xmax = 0;
+        for (std::int64_t q = 0; q < nt; ++q) {
+            dmax = std::max(dmax, std::abs(x_free[t_free_[q]] - xt[q]));
+            xmax = std::max(xmax, std::abs(xt[q]));
+        }
+        std::fprintf(stderr, "qs: expand: |W_T - x_T| = %.3g of %.3g\n", dmax, xmax);
+    }
+    for (std::int64_t q = 0; q < nt; ++q) // exactly the T solution (W_T equals it to round-off)
+        x_free[t_free_[q]] = xt[q];
+    cholmod_l_free_dense(&W, &c);
+    cholmod_l_free_dense(&V, &c);
+    expand_s_ += seconds_since(t0);
+    ++expansions_;
 }
 
 } // namespace mcafrac::qs

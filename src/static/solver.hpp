@@ -23,7 +23,10 @@ struct SparseUpper {
 struct FreeDofs {
     std::vector<std::int64_t> index; ///< per global DOF
     std::vector<int> global;         ///< per free DOF
+    FreeDofs() = default;
     explicit FreeDofs(const StaticModel& m);
+    /// The free DOFs of `m` whose element is flagged in `elements` (a subset numbering).
+    FreeDofs(const StaticModel& m, const std::vector<std::uint8_t>& elements);
     std::int64_t size() const { return std::int64_t(global.size()); }
 };
 
@@ -35,6 +38,14 @@ double regularization(const StaticModel& m, const FreeDofs& f, std::int64_t k, d
 /// pattern holds every coupling of the bonded lattice, so that it stays valid as faces change
 /// state.
 SparseUpper assemble(const StaticModel& m, const FreeDofs& f, double reg);
+
+/// The block of `a` on the indices with map[k] ≥ 0, renumbered by map (ascending with k).
+SparseUpper restrict_upper(const SparseUpper& a, const std::vector<std::int64_t>& map,
+                           std::int64_t size);
+/// α·a + β·b on the union of the patterns.
+SparseUpper add_upper(const SparseUpper& a, double alpha, const SparseUpper& b, double beta);
+/// y = A x for the symmetric A stored as its upper triangle.
+void multiply_upper(const SparseUpper& a, const std::vector<double>& x, std::vector<double>& y);
 
 struct SolverOptions {
     std::string ordering = "metis"; ///< "metis" | "amd" | "auto" (CHOLMOD's choice)
@@ -59,6 +70,8 @@ public:
 
     /// Analyses (first call only: the pattern never changes) and factorises A.
     void factorize(const SparseUpper& a);
+    /// Forgets the analysis and the factor (a matrix of another pattern follows); keeps the stats.
+    void reset();
     /// x = A⁻¹ b (free-DOF vectors).
     void solve(const std::vector<double>& b, std::vector<double>& x);
     /// A ← A ± Σ coef·v vᵀ over the terms (restricted to free DOFs); terms with a negative
@@ -72,6 +85,59 @@ private:
     std::unique_ptr<Impl> impl_;
     SolverOptions opt_;
     SolverStats stats_;
+};
+
+/// Static condensation of K_ff onto a subset T of the free DOFs (docs/quasi_static.md §4.2).
+///
+/// With R the other free DOFs, ordered first (METIS on the R graph, then METIS on T), the
+/// supernodal Cholesky factor L of K_ff = L Lᵀ has the blocks L_RR, L_TR, L_TT, and
+/// L_TT L_TTᵀ = S = K_TT − K_TR K_RR⁻¹ K_RT, the exact Schur complement. Changes of K confined to
+/// T × T then leave L_RR and L_TR untouched, so the T problem S' x_T = b̃_T is solved on its own,
+/// and the R part follows from one back substitution:
+///
+///   z = L⁻¹ b (once),  b̃_T = L_TT z_T,  x_R = L_RR⁻ᵀ (z_R − L_TRᵀ x_T)
+///
+/// valid as long as the R part of b does not change (changes of b confined to T are added to
+/// b̃_T by the caller).
+class Condensation {
+public:
+    /// `k` = K_ff (upper, free numbering), `in_t` flags the T DOFs (per free DOF), `b` = the
+    /// right-hand side whose R part stays fixed.
+    Condensation(const SparseUpper& k, const std::vector<std::uint8_t>& in_t,
+                 const std::vector<double>& b);
+    ~Condensation();
+    Condensation(const Condensation&) = delete;
+    Condensation& operator=(const Condensation&) = delete;
+
+    std::int64_t t_size() const { return std::int64_t(t_free_.size()); }
+    /// Free index of T DOF k (T numbering = ascending free index).
+    const std::vector<std::int64_t>& t_free() const { return t_free_; }
+    /// S in the T numbering (upper, sorted).
+    const SparseUpper& schur() const { return schur_; }
+    /// b̃_T of the initial right-hand side.
+    const std::vector<double>& reduced_rhs() const { return bt_; }
+    /// The full free-DOF solution for a T solution (x_T in the T numbering).
+    void expand(const std::vector<double>& xt, std::vector<double>& x_free);
+
+    double factor_seconds() const { return factor_s_; }
+    double analyze_seconds() const { return analyze_s_; }
+    double expand_seconds() const { return expand_s_; }
+    long expansions() const { return expansions_; }
+    double nnz_factor() const { return nnz_; }
+    double peak_bytes() const { return peak_; }
+    double flops() const { return flops_; }
+    /// Entries of L_TT L_TTᵀ dropped as round-off of exact zeros.
+    double dropped_entries() const { return dropped_; }
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+    std::vector<std::int64_t> t_free_;
+    SparseUpper schur_;
+    std::vector<double> bt_;
+    double factor_s_ = 0, analyze_s_ = 0, expand_s_ = 0, nnz_ = 0, peak_ = 0, flops_ = 0;
+    double dropped_ = 0;
+    long expansions_ = 0;
 };
 
 } // namespace mcafrac::qs

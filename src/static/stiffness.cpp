@@ -75,48 +75,75 @@ void StaticModel::pair_motion(const std::vector<double>& u, std::size_t p, doubl
     dl = -ny_[p] * dx + nx_[p] * dy - (qi_[p] * u[3 * i + 2] + qj_[p] * u[3 * j + 2]);
 }
 
-void StaticModel::evaluate(const std::vector<double>& u, LinearState& s) const {
-    s.vol.assign(n_, 0.0);
-    s.a.assign(n_, 0.0);
-    s.sigma.resize(m_);
-    s.tau.resize(m_);
-    s.sigma_t.resize(m_);
-    s.tau_t.resize(m_);
-    std::vector<double> dr(m_), dl(m_);
+namespace {
+
+/// Calls f(k) for every index of `list`, or for 0 … n−1 without a list.
+template <class F> void for_each_index(const std::vector<int>* list, std::size_t n, F&& f) {
+    if (list)
+        for (const int k : *list)
+            f(std::size_t(k));
+    else
+        for (std::size_t k = 0; k < n; ++k)
+            f(k);
+}
+
+} // namespace
+
+void StaticModel::evaluate(const std::vector<double>& u, LinearState& s, const Region* r) const {
+    if (!r) {
+        s.vol.assign(n_, 0.0);
+        s.a.assign(n_, 0.0);
+        s.sigma.resize(m_);
+        s.tau.resize(m_);
+        s.sigma_t.resize(m_);
+        s.tau_t.resize(m_);
+        s.dr.resize(m_);
+        s.dl.resize(m_);
+        s.theta.assign(n_, 0.0);
+    } else {
+        for (const int e : r->touched)
+            s.theta[e] = 0.0;
+    }
     // MS-PRED (total form) from the zero state: X_p = Δσ⁰, Θ_k = Σ w X_p/(2G_k) over active faces.
-    std::vector<double> theta(n_, 0.0);
-    for (std::size_t p = 0; p < m_; ++p) {
-        pair_motion(u, p, dr[p], dl[p]);
+    for_each_index(r ? &r->kin_pairs : nullptr, m_, [&](std::size_t p) {
+        pair_motion(u, p, s.dr[p], s.dl[p]);
         if (face_[p] == Face::open)
-            continue;
+            return;
         const PairConstants& k = k_[p];
         const double wx =
-            ops::predictor_term(dr[p], 0.0, 0.0, 0.0, k.inv_c, k.cl_i, k.cl_j, model_.w);
-        theta[i_[p]] += wx * model_.law[material_[i_[p]]].inv_two_g;
-        theta[j_[p]] += wx * model_.law[material_[j_[p]]].inv_two_g;
-    }
-    for (std::size_t e = 0; e < n_; ++e) {
+            ops::predictor_term(s.dr[p], 0.0, 0.0, 0.0, k.inv_c, k.cl_i, k.cl_j, model_.w);
+        s.theta[i_[p]] += wx * model_.law[material_[i_[p]]].inv_two_g;
+        s.theta[j_[p]] += wx * model_.law[material_[j_[p]]].inv_two_g;
+    });
+    for_each_index(r ? &r->elements : nullptr, n_, [&](std::size_t e) {
         double dvol = 0;
-        ops::predictor_element(theta[e], occ_[e], model_.law[material_[e]], s.vol[e], dvol, s.a[e]);
-    }
-    for (std::size_t p = 0; p < m_; ++p) {
+        s.vol[e] = 0.0; // the increment from the zero state (vol is the predictor's old value)
+        ops::predictor_element(s.theta[e], occ_[e], model_.law[material_[e]], s.vol[e], dvol,
+                               s.a[e]);
+    });
+    for_each_index(r ? &r->pairs : nullptr, m_, [&](std::size_t p) {
         const PairConstants& k = k_[p];
         const BondedLaw inc =
-            BondedLaw::evaluate(dr[p], dl[p], k.ci, k.cj, k.inv_c, s.a[i_[p]], s.a[j_[p]]);
+            BondedLaw::evaluate(s.dr[p], s.dl[p], k.ci, k.cj, k.inv_c, s.a[i_[p]], s.a[j_[p]]);
         s.sigma[p] = inc.d_sigma;
         s.tau[p] = inc.d_tau;
         s.sigma_t[p] = face_[p] == Face::open ? 0.0 : inc.d_sigma;
         s.tau_t[p] = face_[p] == Face::stick  ? inc.d_tau
                      : face_[p] == Face::slip ? -slip_sign_[p] * model_.friction * inc.d_sigma
                                               : 0.0;
-    }
+    });
 }
 
-void StaticModel::internal_forces(const LinearState& s, std::vector<double>& f) const {
-    f.assign(3 * n_, 0.0);
-    for (std::size_t p = 0; p < m_; ++p) {
+void StaticModel::internal_forces(const LinearState& s, std::vector<double>& f,
+                                  const Region* r) const {
+    if (!r)
+        f.assign(3 * n_, 0.0);
+    else
+        for (const int e : r->elements)
+            f[3 * e] = f[3 * e + 1] = f[3 * e + 2] = 0.0;
+    for_each_index(r ? &r->pairs : nullptr, m_, [&](std::size_t p) {
         if (face_[p] == Face::open)
-            continue;
+            return;
         const ops::FaceForce ff =
             ops::face_force(s.sigma_t[p], 0.0, s.tau_t[p], 0.0, nx_[p], ny_[p], model_.S);
         const int i = i_[p], j = j_[p];
@@ -126,7 +153,7 @@ void StaticModel::internal_forces(const LinearState& s, std::vector<double>& f) 
         f[3 * j] -= ff.fx;
         f[3 * j + 1] -= ff.fy;
         f[3 * j + 2] += qj_[p] * ff.ft;
-    }
+    });
 }
 
 void StaticModel::apply(const std::vector<double>& u, std::vector<double>& ku) const {
@@ -137,11 +164,25 @@ void StaticModel::apply(const std::vector<double>& u, std::vector<double>& ku) c
         v = -v;
 }
 
-void StaticModel::element_tensors(const LinearState& s, std::vector<Stress>& out) const {
-    out.assign(n_, Stress{});
-    for (std::size_t p = 0; p < m_; ++p) {
+void StaticModel::apply(const std::vector<double>& u, std::vector<double>& ku, LinearState& s,
+                        const Region& r) const {
+    evaluate(u, s, &r);
+    internal_forces(s, ku, &r);
+    for (const int e : r.elements)
+        for (int c = 0; c < 3; ++c)
+            ku[3 * e + c] = -ku[3 * e + c];
+}
+
+void StaticModel::element_tensors(const LinearState& s, std::vector<Stress>& out,
+                                  const Region* r) const {
+    if (!r)
+        out.assign(n_, Stress{});
+    else
+        for (const int e : r->elements)
+            out[e] = Stress{};
+    for_each_index(r ? &r->pairs : nullptr, m_, [&](std::size_t p) {
         if (face_[p] == Face::open)
-            continue;
+            return;
         const ops::FaceTensor t =
             ops::face_tensor(s.sigma_t[p], s.tau_t[p], nx_[p], ny_[p], model_.w);
         for (const int e : {i_[p], j_[p]}) {
@@ -149,9 +190,44 @@ void StaticModel::element_tensors(const LinearState& s, std::vector<Stress>& out
             out[e].yy += t.yy;
             out[e].xy += t.xy;
         }
-    }
-    for (std::size_t e = 0; e < n_; ++e)
+    });
+    for_each_index(r ? &r->core : nullptr, n_, [&](std::size_t e) {
         out[e].zz = model_.law[material_[e]].zz_factor * (out[e].xx + out[e].yy);
+    });
+}
+
+Region StaticModel::make_region(const std::vector<std::uint8_t>& core) const {
+    Region r;
+    std::vector<std::uint8_t> pair_flag(m_, 0), el_flag(n_, 0);
+    auto incident_pairs = [&](const std::vector<int>& els, std::vector<int>& out) {
+        std::fill(pair_flag.begin(), pair_flag.end(), 0);
+        for (const int e : els)
+            for (const int* it = incident_begin(e); it != incident_end(e); ++it)
+                pair_flag[*it] = 1;
+        for (std::size_t p = 0; p < m_; ++p)
+            if (pair_flag[p])
+                out.push_back(int(p));
+    };
+    auto endpoints = [&](const std::vector<int>& prs, std::vector<int>& out) {
+        std::fill(el_flag.begin(), el_flag.end(), 0);
+        for (const int p : prs)
+            el_flag[i_[p]] = el_flag[j_[p]] = 1;
+        for (std::size_t e = 0; e < n_; ++e)
+            if (el_flag[e])
+                out.push_back(int(e));
+    };
+    for (std::size_t e = 0; e < n_; ++e)
+        if (core[e])
+            r.core.push_back(int(e));
+    incident_pairs(r.core, r.pairs);
+    endpoints(r.pairs, r.elements);
+    for (const int e : r.core) // an isolated core element has no pair but is its own endpoint
+        if (!el_flag[e])
+            r.elements.push_back(e);
+    std::sort(r.elements.begin(), r.elements.end());
+    incident_pairs(r.elements, r.kin_pairs);
+    endpoints(r.kin_pairs, r.touched);
+    return r;
 }
 
 double StaticModel::failure_index(const LinearState& s, const std::vector<Stress>& tensors,

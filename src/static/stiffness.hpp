@@ -51,6 +51,18 @@ struct LinearState {
     std::vector<double> sigma, tau; ///< law stresses per pair, as if the face were stick (Pa)
     std::vector<double> sigma_t;    ///< transmitted normal stress (0 when open) (Pa)
     std::vector<double> tau_t; ///< transmitted shear stress: τ (stick), s·μ·|σ| (slip), 0 (Pa)
+    std::vector<double> dr, dl, theta; ///< work: linearised Δr, Δl per pair, Θ per element
+};
+
+/// A part of the lattice to which `evaluate`, `internal_forces`, `element_tensors` and `apply`
+/// can be restricted: with `core` a set of elements, the forces and tensors of the core elements
+/// are then exact for any u (make_region), at a cost proportional to the region.
+struct Region {
+    std::vector<int> core;      ///< elements whose forces and tensors are wanted
+    std::vector<int> pairs;     ///< P1: pairs incident to a core element (stresses, forces)
+    std::vector<int> elements;  ///< E1: endpoints of P1 (their mean stress is needed)
+    std::vector<int> kin_pairs; ///< P2: pairs incident to an element of E1 (kinematics)
+    std::vector<int> touched;   ///< endpoints of P2 (their Θ accumulators are reset)
 };
 
 class StaticModel {
@@ -76,16 +88,27 @@ public:
 
     /// Linearised kinematics of pair p for the displacement vector u (3 per element).
     void pair_motion(const std::vector<double>& u, std::size_t p, double& dr, double& dl) const;
-    /// Stresses of the law for u (the explicit law's first increment from the zero state).
-    void evaluate(const std::vector<double>& u, LinearState& s) const;
-    /// Internal forces and torques of a state (explicit convention: F_i += F, F_j −= F).
-    void internal_forces(const LinearState& s, std::vector<double>& f) const;
+    /// Stresses of the law for u (the explicit law's first increment from the zero state). With
+    /// a region, only its entries are written (the state must have been sized by a full call),
+    /// and those of its P1 pairs are exact.
+    void evaluate(const std::vector<double>& u, LinearState& s, const Region* r = nullptr) const;
+    /// Internal forces and torques of a state (explicit convention: F_i += F, F_j −= F). With a
+    /// region, f must have 3 entries per element; only those of E1 are written, exact on the core.
+    void internal_forces(const LinearState& s, std::vector<double>& f,
+                         const Region* r = nullptr) const;
     /// K·u (= −internal forces), matrix-free. With sliding faces this includes their Coulomb
     /// tractions, which the symmetric K of pair_terms/element_terms leaves out (friction is
-    /// not associated: its operator is not symmetric).
+    /// not associated: its operator is not symmetric). With a region (and a sized work state
+    /// `s`), exact on the core DOFs.
     void apply(const std::vector<double>& u, std::vector<double>& ku) const;
-    /// Element tensors σ̄ (3D-completed) of a state.
-    void element_tensors(const LinearState& s, std::vector<Stress>& out) const;
+    void apply(const std::vector<double>& u, std::vector<double>& ku, LinearState& s,
+               const Region& r) const;
+    /// Element tensors σ̄ (3D-completed) of a state; with a region, exact on the core (out must
+    /// have one entry per element).
+    void element_tensors(const LinearState& s, std::vector<Stress>& out,
+                         const Region* r = nullptr) const;
+    /// The region of the elements flagged in `core`.
+    Region make_region(const std::vector<std::uint8_t>& core) const;
     /// Failure index of bonded pair p with the rule (pair tensor mean or face as configured).
     double failure_index(const LinearState& s, const std::vector<Stress>& tensors, std::size_t p,
                          const FractureRule& rule) const;

@@ -217,5 +217,49 @@ TEST(Stiffness, StaticUniaxialPatch) {
                 1e-6 * std::abs(sla.force())); // the regularisation
 }
 
+// The region-restricted evaluation used by the condensed solver equals the full one on its core
+// elements, for any u and face states (the region holds every pair and element the core's forces
+// and tensors depend on); exactly, since the same operations run in the same order per entry.
+TEST(Stiffness, RegionEvaluationIsExactOnItsCore) {
+    Experiment ex = small_punch(10.0, "tension", 0.3);
+    Simulation& sim = *ex.sim;
+    unbond_some(sim);
+    qs::StaticModel model(sim);
+    for (std::size_t p = 0; p < model.pairs(); p += 7)
+        if (!model.bonded(p))
+            model.set_face(p, p % 2 ? qs::Face::slip : qs::Face::stick);
+    std::vector<std::uint8_t> core(model.elements(), 0);
+    for (std::size_t e = 0; e < model.elements(); e += 3) // a scattered core: boundaries everywhere
+        core[e] = sim.el.y_ref[e] > 0.004;
+    const qs::Region region = model.make_region(core);
+    ASSERT_GT(region.core.size(), 5u);
+    ASSERT_LT(region.kin_pairs.size(), model.pairs());
+    qs::LinearState full, part;
+    std::vector<double> kf, kr(model.dofs(), 0.0);
+    std::vector<Stress> tf, tr(model.elements());
+    auto u = random_field(model.elements(), 1e-9, 11);
+    model.evaluate(u, part); // sizes the work state; its values are then overwritten
+    for (int round = 0; round < 2; ++round) { // twice: no state may leak between calls
+        u = random_field(model.elements(), 1e-9, 12 + round);
+        model.apply(u, kf);
+        model.apply(u, kr, part, region);
+        model.evaluate(u, full);
+        model.element_tensors(full, tf);
+        model.element_tensors(part, tr, &region);
+        for (const int e : region.core) {
+            for (int c = 0; c < 3; ++c)
+                EXPECT_EQ(kr[3 * e + c], kf[3 * e + c]) << "element " << e;
+            EXPECT_EQ(tr[e].xx, tf[e].xx);
+            EXPECT_EQ(tr[e].yy, tf[e].yy);
+            EXPECT_EQ(tr[e].xy, tf[e].xy);
+            EXPECT_EQ(tr[e].zz, tf[e].zz);
+        }
+        for (const int p : region.pairs) {
+            EXPECT_EQ(part.sigma[p], full.sigma[p]);
+            EXPECT_EQ(part.tau_t[p], full.tau_t[p]);
+        }
+    }
+}
+
 } // namespace
 } // namespace mcafrac

@@ -1,0 +1,193 @@
+// The condensed quasi-static solver (docs/quasi_static.md §4.2) against the uncondensed one: the
+// same breaking sequence and the same forces, since the condensation is exact (a Schur
+// complement, no approximation); and a zone that is too small is detected, not silently used.
+#include "app/setup.hpp"
+#include "static/sla.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+namespace mcafrac {
+namespace {
+
+Config small_punch(const std::string& mode, double e) {
+    char text[640];
+    std::snprintf(text, sizeof text,
+                  "version = 1\n[geometry]\nelement_size = 1e-3\nhalf_space_width = 0.03\n"
+                  "half_space_height = 0.014\npunch_width = 0.008\npunch_height = 0.006\n"
+                  "[materials.punch]\nyoungs_modulus = %g\n[loading]\nmode = \"%s\"\n"
+                  "strain_rate = 0.3\n[fracture]\ncriterion = \"von_mises\"\n"
+                  "[run]\nmax_displacement = 1e-4\n",
+                  200e9 * e, mode.c_str());
+    return parse_config(text);
+}
+
+qs::SlaOptions options(const Experiment& ex) {
+    const Lattice& lat = ex.sim->lattice();
+    qs::SlaOptions o;
+    o.driven = ex.driven;
+    o.driven_elements = lat.groups.at(ex.driven_group);
+    o.support_elements = lat.groups.at(ex.support_group);
+    o.rule = ex.sim->fracture();
+    // The sample is mirror-symmetric, so pairs tie; both solvers refine to 1e-8, which sets the
+    // noise of the failure indices, so that ties are grouped at 1e-6 here (not at the default
+    // 1e-12), for the two solvers to break tied pairs in the same steps.
+    o.tie = 1e-6;
+    return o;
+}
+
+struct History {
+    std::vector<std::size_t> broken; ///< pairs in breaking order
+    std::vector<double> force;       ///< unit-displacement force after each solve (N/m per m)
+    std::vector<double> support;     ///< support reaction after each solve
+    std::vector<double> u0;          ///< displacement field of the first solve
+};
+
+/// Sequentially linear breaking for `breaks` steps, until the punch has come off (beyond, only the
+/// regularisation holds the loose punch, and the solution is its round-off).
+History run(qs::Sla& sla, int breaks) {
+    History h;
+    sla.solve();
+    h.force.push_back(sla.force());
+    h.support.push_back(sla.support_force());
+    h.u0 = sla.displacement();
+    std::vector<std::size_t> crit;
+    for (int k = 0; k < breaks; ++k) {
+        if (!(sla.critical(crit) > 0))
+            break;
+        h.broken.insert(h.broken.end(), crit.begin(), crit.end());
+        sla.break_pairs(crit);
+        sla.solve();
+        h.force.push_back(sla.force());
+        h.support.push_back(sla.support_force());
+        if (sla.interface_open() || sla.force() < 1e-6 * h.force[0])
+            break;
+    }
+    return h;
+}
+
+/// Zone = the punch and the half-space within `margin` of the contact box.
+std::vector<std::uint8_t> zone_of(const Experiment& ex, double margin) {
+    const Simulation& sim = *ex.sim;
+    const Lattice& lat = sim.lattice();
+    const int punch = lat.body.at(std::size_t(lat.groups.at(ex.driven_group).at(0)));
+    const double a = 0.5 * ex.contact_width, top = 0.014;
+    std::vector<std::uint8_t> z(sim.el.n, 0);
+    for (std::size_t e = 0; e < sim.el.n; ++e) {
+        const double dx = std::max(std::abs(sim.el.x_ref[e]) - a, 0.0);
+        const double dy = std::max(top - sim.el.y_ref[e], 0.0);
+        z[e] = lat.body[e] == punch || std::hypot(dx, dy) <= margin;
+    }
+    return z;
+}
+
+TEST(Condensation, SameBreaksAndForcesAsTheFullSolve) {
+    for (const auto& [mode, e] : {std::pair{"tension", 1.0}, std::pair{"tension", 10.0}}) {
+        const Config cfg = small_punch(mode, e);
+        Experiment full_ex = build_experiment(cfg), zone_ex = build_experiment(cfg);
+        qs::Sla full(*full_ex.sim, options(full_ex));
+        qs::SlaOptions zo = options(zone_ex);
+        zo.zone = zone_of(zone_ex, 3e-3);
+        qs::Sla zoned(*zone_ex.sim, zo);
+        ASSERT_NE(zoned.condensation(), nullptr);
+        ASSERT_LT(zoned.condensed_dofs(), 3 * std::int64_t(zone_ex.sim->el.n) / 2);
+        const History a = run(full, 40), b = run(zoned, 40);
+        ASSERT_GE(a.broken.size(), 10u) << mode << " e=" << e; // the test must exercise breaks
+        // The condensation is exact: the factorisations differ only by their elimination
+        // order, so forces agree to a few hundred ulps of the 1e-8 refinement tolerance times
+        // the conditioning; 1e-7 relative leaves room for that and would catch any error in
+        // the Schur complement (a missing coupling changes the stiffness by O(1) %).
+        std::size_t first = 0;
+        while (first < std::min(a.broken.size(), b.broken.size()) &&
+               a.broken[first] == b.broken[first])
+            ++first;
+        ASSERT_EQ(a.broken, b.broken)
+            << mode << " e=" << e << ": first difference at break " << first << " of "
+            << a.broken.size() << "/" << b.broken.size();
+        ASSERT_EQ(a.force.size(), b.force.size());
+        // Relative to the initial force: the last solve is the detached punch, whose force is
+        // the regularisation's (about 1e-9 of the initial one) and meaningless in relative terms.
+        for (std::size_t k = 0; k < a.force.size(); ++k) {
+            EXPECT_NEAR(b.force[k], a.force[k], 1e-7 * a.force[0]) << mode << " solve " << k;
+            EXPECT_NEAR(b.support[k], a.support[k], 1e-7 * a.force[0]) << mode << " solve " << k;
+        }
+        // The full displacement field (the R part comes from the back substitution).
+        const auto& ua = a.u0;
+        const auto& ub = b.u0;
+        double du = 0, umax = 0;
+        for (std::size_t k = 0; k < ua.size(); ++k) {
+            du = std::max(du, std::abs(ua[k] - ub[k]));
+            umax = std::max(umax, std::abs(ua[k]));
+        }
+        EXPECT_LT(du, 1e-7 * umax) << mode;
+        std::printf("%s e=%g: %zu breaks identical, condensed DOFs %lld of %zu, max |du| %.3g "
+                    "of %.3g\n",
+                    mode, e, a.broken.size(), (long long)zoned.condensed_dofs(),
+                    3 * zone_ex.sim->el.n, du, umax);
+    }
+}
+
+TEST(Condensation, ZoneWithoutTheCriticalPairIsRejected) {
+    const Config cfg = small_punch("tension", 1.0);
+    Experiment ex = build_experiment(cfg);
+    qs::SlaOptions o = options(ex);
+    // Only the upper half of the punch: the pairs at the contact corners, which break first,
+    // are outside.
+    o.zone.assign(ex.sim->el.n, 0);
+    for (std::size_t e = 0; e < ex.sim->el.n; ++e)
+        o.zone[e] = ex.sim->el.y_ref[e] > 0.014 + 0.003;
+    qs::Sla sla(*ex.sim, o);
+    sla.solve();
+    std::vector<std::size_t> crit;
+    EXPECT_THROW(sla.critical(crit), qs::ZoneTooSmall);
+}
+
+// Growing the zone in the middle of a run (what `mcafrac run` does on ZoneTooSmall) condenses
+// again at the current faces and continues with the uncondensed sequence.
+TEST(Condensation, GrowingTheZoneMidRunKeepsTheSequence) {
+    const Config cfg = small_punch("tension", 1.0);
+    Experiment full_ex = build_experiment(cfg), zone_ex = build_experiment(cfg);
+    qs::Sla full(*full_ex.sim, options(full_ex));
+    qs::SlaOptions zo = options(zone_ex);
+    zo.zone.assign(zone_ex.sim->el.n, 0);
+    for (std::size_t e = 0; e < zone_ex.sim->el.n; ++e) // upper punch: too small from the start
+        zo.zone[e] = zone_ex.sim->el.y_ref[e] > 0.014 + 0.003;
+    qs::Sla zoned(*zone_ex.sim, zo);
+    const History a = run(full, 40);
+    int growths = 0;
+    History b;
+    zoned.solve();
+    b.force.push_back(zoned.force());
+    std::vector<std::size_t> crit;
+    for (int k = 0; k < 40; ++k) {
+        double f = 0;
+        try {
+            f = zoned.critical(crit);
+        } catch (const qs::ZoneTooSmall&) {
+            ++growths;
+            zoned.set_zone(growths == 1 ? zone_of(zone_ex, 0.0) : std::vector<std::uint8_t>{});
+            zoned.solve();
+            --k;
+            continue;
+        }
+        if (!(f > 0))
+            break;
+        b.broken.insert(b.broken.end(), crit.begin(), crit.end());
+        zoned.break_pairs(crit);
+        zoned.solve();
+        b.force.push_back(zoned.force());
+        if (zoned.interface_open() || zoned.force() < 1e-6 * b.force[0])
+            break;
+    }
+    EXPECT_GE(growths, 1);
+    ASSERT_EQ(a.broken, b.broken) << "after " << growths << " growths";
+    for (std::size_t k = 0; k < a.force.size(); ++k)
+        EXPECT_NEAR(b.force[k], a.force[k], 1e-7 * a.force[0]) << "solve " << k;
+    std::printf("%d growths, %zu breaks identical\n", growths, b.broken.size());
+}
+
+} // namespace
+} // namespace mcafrac
