@@ -99,7 +99,7 @@ struct Config {
         /// zone_margin of the contact; the problem is condensed onto it and a pair outside that
         /// would break grows it) | "all" (no condensation). docs/quasi_static.md §4.2
         std::string zone = "auto";
-        double zone_margin = 0.0; ///< m; 0 = automatic (a quarter of the contact width)
+        double zone_margin = 0.0; ///< m; 0 = automatic (half the contact width)
         bool operator==(const Run&) const = default;
     } run;
 

@@ -98,7 +98,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     for (std::size_t p = 0; p < sim.pr.m && !any_interface; ++p)
         any_interface = sim.pr.interface[p] != 0;
     bool use_zone = cfg.run.zone == "auto" && any_interface && sim.fracture().enabled();
-    double margin = cfg.run.zone_margin > 0 ? cfg.run.zone_margin : 0.25 * ex.contact_width;
+    double margin = cfg.run.zone_margin > 0 ? cfg.run.zone_margin : 0.5 * ex.contact_width;
     int zone_growths = 0;
     auto zone_for = [&](double mg) {
         std::vector<std::uint8_t> z;
