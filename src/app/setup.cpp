@@ -147,6 +147,9 @@ Experiment build_experiment(const Config& cfg, bool force) {
 
     ex.sim = std::make_unique<Simulation>(std::move(lattice), std::move(model), dt);
     Simulation& sim = *ex.sim;
+    // No output of a run reads the step's work values pr.sigma_v, pr.tau_v, pr.dr, pr.dl or
+    // el.dvol: the fast path need not store them (docs/performance.md).
+    sim.set_record_work(false);
 
     // Fracture: one criterion, strengths scaled by the mesh-dependent factor (d0/d)^λ.
     const auto& fr = cfg.fracture;

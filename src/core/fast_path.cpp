@@ -41,9 +41,7 @@ struct FastPath::KinArgs {
     double *r, *nx, *ny;
     const double *qi, *sigma;
     const std::uint8_t* bonded;
-    std::int64_t* bonded_copy;
-    double *dr, *dl, *wx;
-    std::int64_t* counts;
+    double *dr_out, *dl_out; ///< pr.dr, pr.dl, or null (not recorded)
     const std::uint16_t* cls;
     const PairConstants* table;
     double w;
@@ -53,9 +51,9 @@ struct FastPath::KinArgs {
 
 struct FastPath::UpdateArgs {
     const int *pi, *pj;
-    const double *a, *dr, *dl, *eta;
-    const std::int64_t* bonded;
-    double *sigma, *tau, *sv, *tv, *qi;
+    const double *a, *eta;
+    double *sigma, *tau, *qi;
+    double *sv_out, *tv_out; ///< pr.sigma_v, pr.tau_v, or null (not recorded)
     const std::uint16_t* cls;
     const PairConstants* table;
     double visc_scale, friction;
@@ -68,17 +66,37 @@ struct FastPath::GatherArgs {
     const int* material;
     const LawConstants* law;
     double w, S;
+    // indexed segments: a pair's work values are in the block of pj[p], at pair_local[p]
+    const int *pj, *pair_local;
     // mean_stress
-    const double* wx;
-    const std::int64_t* counts;
     const double* th;
-    double *th_old, *vol, *dvol, *a, *occ;
+    double *th_old, *vol, *dvol, *a, *occ; ///< dvol: el.dvol, or null (not recorded)
     // tensors_forces
-    const std::int64_t* bonded;
-    const double *sigma, *tau, *sv, *tv, *nx, *ny, *r, *qi;
-    double *sxx, *syy, *sxy, *szz, *fx, *fy, *tq, *q;
+    const double *sigma, *tau, *nx, *ny, *r, *qi;
+    double *sxx, *syy, *sxy, *szz, *fx, *fy, *tq;
     bool bound;
     double q_safe;
+};
+
+/// The work arrays of one block's pairs (FastPath::work_d_, work_i_).
+struct FastPath::PairWork {
+    double *dr, *dl, *wx, *sv, *tv;
+    std::int64_t *counts, *bonded;
+};
+
+/// Where the work arrays of each block are, for one thread.
+struct FastPath::WorkMap {
+    double* d;
+    std::int64_t* i;
+    long P;          ///< entries per array and slot
+    const int* slot; ///< block_slot_
+    int ring, base;  ///< ring slots per thread, this thread's first ring slot
+    PairWork at(int block) const {
+        const long s = slot[block] >= 0 ? slot[block] : base + block % ring;
+        double* x = d + s * 5 * P;
+        std::int64_t* y = i + s * 2 * P;
+        return {x, x + P, x + 2 * P, x + 3 * P, x + 4 * P, y, y + P};
+    }
 };
 
 namespace {
@@ -119,11 +137,16 @@ using KickArgs = FastPath::KickArgs;
 using KinArgs = FastPath::KinArgs;
 using UpdateArgs = FastPath::UpdateArgs;
 using GatherArgs = FastPath::GatherArgs;
+using PairWork = FastPath::PairWork;
+using WorkMap = FastPath::WorkMap;
 
 // ---- Kernel bodies ----
 
-/// Half kick of elements [e0, e1), with the drift when `drift` (kick_drift) or alone (kick_bc).
-MCAFRAC_INLINE void kick_body(const KickArgs& k, long e0, long e1, bool drift) {
+/// Half kick of elements [e0, e1), with the drift when `drift` (kick_drift) or alone (kick_bc);
+/// 1/m and 1/J per element or, without PerElement, im_run and ij_run for all.
+template <bool PerElement>
+MCAFRAC_INLINE void kick_range(const KickArgs& k, long e0, long e1, bool drift, double im_run,
+                               double ij_run) {
     double* __restrict vx = k.vx;
     double* __restrict vy = k.vy;
     double* __restrict om = k.om;
@@ -134,9 +157,10 @@ MCAFRAC_INLINE void kick_body(const KickArgs& k, long e0, long e1, bool drift) {
     const double* __restrict ij = k.ij;
     const double h = k.h, keep = k.keep, dt = k.dt;
     auto kick = [&](long e) {
-        vx[e] = ops::kick(vx[e], fx[e], im[e], h, keep);
-        vy[e] = ops::kick(vy[e], fy[e], im[e], h, keep);
-        om[e] = ops::kick(om[e], tq[e], ij[e], h, keep);
+        const double im_e = PerElement ? im[e] : im_run, ij_e = PerElement ? ij[e] : ij_run;
+        vx[e] = ops::kick(vx[e], fx[e], im_e, h, keep);
+        vy[e] = ops::kick(vy[e], fy[e], im_e, h, keep);
+        om[e] = ops::kick(om[e], tq[e], ij_e, h, keep);
     };
     if (!drift) {
 #pragma omp simd
@@ -156,8 +180,19 @@ MCAFRAC_INLINE void kick_body(const KickArgs& k, long e0, long e1, bool drift) {
     }
 }
 
-/// Kinematics of one pair through the indices (indexed segments, periodic boxes).
-inline void kinematics_pair(const KinArgs& k, long p, bool periodic) {
+/// The kick of an element segment: its masses and inertias from the segment when they are
+/// uniform in it (no per-element loads).
+MCAFRAC_INLINE void kick_body(const KickArgs& k, const ElementSegment& seg, bool drift) {
+    const long e0 = seg.e0, e1 = seg.e0 + seg.len;
+    if (seg.mass_uniform)
+        kick_range<false>(k, e0, e1, drift, seg.inv_mass, seg.inv_inertia);
+    else
+        kick_range<true>(k, e0, e1, drift, 0.0, 0.0);
+}
+
+/// Kinematics of one pair through the indices (indexed segments, periodic boxes); its work
+/// values go to index s of w.
+inline void kinematics_pair(const KinArgs& k, long p, bool periodic, const PairWork& w, long s) {
     const int i = k.pi[p], j = k.pj[p];
     double dx = k.x[j] - k.x[i], dy = k.y[j] - k.y[i];
     if (periodic) {
@@ -167,30 +202,36 @@ inline void kinematics_pair(const KinArgs& k, long p, bool periodic) {
     }
     const ops::PairMotion mo = ops::pair_motion(dx, dy, k.r[p], k.nx[p], k.ny[p], k.qi[p],
                                                 k.th[i] - k.th_old[i], k.th[j] - k.th_old[j]);
-    k.dr[p] = mo.dr;
-    k.dl[p] = mo.dl;
+    w.dr[s] = mo.dr;
+    w.dl[s] = mo.dl;
     k.r[p] = mo.r_new;
     k.nx[p] = mo.nx;
     k.ny[p] = mo.ny;
     const PairConstants& c = k.table[k.cls[p]];
-    k.wx[p] =
+    w.wx[s] =
         ops::predictor_term(mo.dr, k.sigma[p], k.vol[i], k.vol[j], c.inv_c, c.cl_i, c.cl_j, k.w);
-    k.bonded_copy[p] = k.bonded[p];
-    k.counts[p] = ops::predictor_counts(mo.dr, k.sigma[p], k.bonded[p] != 0, c.inv_c);
+    w.bonded[s] = k.bonded[p];
+    w.counts[s] = ops::predictor_counts(mo.dr, k.sigma[p], k.bonded[p] != 0, c.inv_c);
+    if (k.dr_out) {
+        k.dr_out[p] = mo.dr;
+        k.dl_out[p] = mo.dl;
+    }
 }
 
 /// Kinematics of a segment. In a run, blocks of pairs go through a vector loop with the Δφ
 /// series; a block in which some pair needs atan2 (rare: |Δφ| ≥ 1e-2) has those pairs' Δl
 /// recomputed from the saved old geometry.
-MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bool periodic) {
+MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bool periodic,
+                                    const WorkMap& wm) {
+    const PairWork wk = wm.at(seg.block);
     if (seg.i0 < 0) {
         for (long q = seg.p0; q < seg.p0 + seg.len; ++q)
-            kinematics_pair(k, k.indexed[q], periodic);
+            kinematics_pair(k, k.indexed[q], periodic, wk, seg.w + (q - seg.p0));
         return;
     }
     if (periodic) {
         for (long p = seg.p0; p < seg.p0 + seg.len; ++p)
-            kinematics_pair(k, p, true);
+            kinematics_pair(k, p, true, wk, seg.w + (p - seg.p0));
         return;
     }
     constexpr int B = 256;
@@ -199,7 +240,7 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
     const double w = k.w;
     for (int b = 0; b < seg.len; b += B) {
         const int nb = std::min(B, seg.len - b);
-        const long p = seg.p0 + b, i = seg.i0 + b, j = seg.j0 + b;
+        const long p = seg.p0 + b, i = seg.i0 + b, j = seg.j0 + b, s = seg.w + b;
         const double* __restrict xi = k.x + i;
         const double* __restrict xj = k.x + j;
         const double* __restrict yi = k.y + i;
@@ -216,11 +257,11 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
         const double* __restrict qi = k.qi + p;
         const double* __restrict sigma = k.sigma + p;
         const std::uint8_t* __restrict bonded_in = k.bonded + p;
-        std::int64_t* __restrict bonded = k.bonded_copy + p;
-        double* __restrict dr = k.dr + p;
-        double* __restrict dl = k.dl + p;
-        double* __restrict wx = k.wx + p;
-        std::int64_t* __restrict counts = k.counts + p;
+        std::int64_t* __restrict bonded = wk.bonded + s;
+        double* __restrict dr = wk.dr + s;
+        double* __restrict dl = wk.dl + s;
+        double* __restrict wx = wk.wx + s;
+        std::int64_t* __restrict counts = wk.counts + s;
         // The bonded flags as 64-bit integers, the width of the doubles: a vector loop that mixes
         // bytes with doubles is much slower (GCC then picks 16-byte vectors).
         for (int t = 0; t < nb; ++t)
@@ -250,42 +291,66 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
                                      ti[t] - toi[t], tj[t] - toj[t]);
                 dl[t] = mo.dl;
             }
+        if (k.dr_out) {
+            std::memcpy(k.dr_out + p, dr, sizeof(double) * nb);
+            std::memcpy(k.dl_out + p, dl, sizeof(double) * nb);
+        }
     }
 }
 
-/// Pair stress update of a segment.
-MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg) {
-    const double vs = u.visc_scale, mu = u.friction;
-    if (seg.i0 < 0) {
-        for (long q = seg.p0; q < seg.p0 + seg.len; ++q) {
-            const long p = u.indexed[q];
-            ops::pair_stress_update(u.dr[p], u.dl[p], u.a[u.pi[p]], u.a[u.pj[p]], u.table[u.cls[p]],
-                                    u.eta[p], vs, mu, u.bonded[p] != 0, u.sigma[p], u.tau[p],
-                                    u.sv[p], u.tv[p], u.qi[p]);
-        }
-        return;
-    }
-    const long p = seg.p0;
+/// Pair stress update of a run; the viscosity is `eta_run` or, with PerPair, per pair.
+template <bool PerPair>
+MCAFRAC_INLINE void update_run(const UpdateArgs& u, const PairSegment& seg, const PairWork& wk) {
+    const double vs = u.visc_scale, mu = u.friction, eta_run = seg.eta;
+    const long p = seg.p0, s = seg.w;
     const double* __restrict ai = u.a + seg.i0;
     const double* __restrict aj = u.a + seg.j0;
-    const double* __restrict dr = u.dr + p;
-    const double* __restrict dl = u.dl + p;
+    const double* __restrict dr = wk.dr + s;
+    const double* __restrict dl = wk.dl + s;
     const double* __restrict eta = u.eta + p;
-    const std::int64_t* __restrict bonded = u.bonded + p;
+    const std::int64_t* __restrict bonded = wk.bonded + s;
     double* __restrict sigma = u.sigma + p;
     double* __restrict tau = u.tau + p;
-    double* __restrict sv = u.sv + p;
-    double* __restrict tv = u.tv + p;
+    double* __restrict sv = wk.sv + s;
+    double* __restrict tv = wk.tv + s;
     double* __restrict qi = u.qi + p;
     const PairConstants c = u.table[seg.cls];
 #pragma omp simd
     for (int t = 0; t < seg.len; ++t)
-        ops::pair_stress_update(dr[t], dl[t], ai[t], aj[t], c, eta[t], vs, mu, bonded[t] != 0,
-                                sigma[t], tau[t], sv[t], tv[t], qi[t]);
+        ops::pair_stress_update(dr[t], dl[t], ai[t], aj[t], c, PerPair ? eta[t] : eta_run, vs, mu,
+                                bonded[t] != 0, sigma[t], tau[t], sv[t], tv[t], qi[t]);
+}
+
+/// Pair stress update of a segment.
+MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg, const WorkMap& wm) {
+    const PairWork wk = wm.at(seg.block);
+    if (seg.i0 < 0) {
+        const double vs = u.visc_scale, mu = u.friction;
+        for (long q = seg.p0; q < seg.p0 + seg.len; ++q) {
+            const long p = u.indexed[q], s = seg.w + (q - seg.p0);
+            ops::pair_stress_update(wk.dr[s], wk.dl[s], u.a[u.pi[p]], u.a[u.pj[p]],
+                                    u.table[u.cls[p]], u.eta[p], vs, mu, wk.bonded[s] != 0,
+                                    u.sigma[p], u.tau[p], wk.sv[s], wk.tv[s], u.qi[p]);
+            if (u.sv_out) {
+                u.sv_out[p] = wk.sv[s];
+                u.tv_out[p] = wk.tv[s];
+            }
+        }
+        return;
+    }
+    if (seg.eta_uniform)
+        update_run<false>(u, seg, wk);
+    else
+        update_run<true>(u, seg, wk);
+    if (u.sv_out) {
+        std::memcpy(u.sv_out + seg.p0, wk.sv + seg.w, sizeof(double) * seg.len);
+        std::memcpy(u.tv_out + seg.p0, wk.tv + seg.w, sizeof(double) * seg.len);
+    }
 }
 
 /// Predictor gather of a segment: ϑ, Δϑ, a, occupancy; θ_old = θ.
-MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& seg) {
+MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& seg,
+                                     const WorkMap& wm) {
     const double w = g.w;
     if (seg.deg < 0) {
         for (long e = seg.e0; e < seg.e0 + seg.len; ++e) {
@@ -293,12 +358,17 @@ MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& 
             double sum = 0.0, o = 0.0;
             for (int k = g.begin[e]; k < g.begin[e + 1]; ++k) {
                 const std::uint32_t p = g.adj[k] >> 1;
-                if (g.counts[p]) {
-                    sum += g.wx[p] * l.inv_two_g;
+                const PairWork wk = wm.at(g.pj[p] / block_elements);
+                const int s = g.pair_local[p];
+                if (wk.counts[s]) {
+                    sum += wk.wx[s] * l.inv_two_g;
                     o += w;
                 }
             }
-            ops::predictor_element(sum, o, l, g.vol[e], g.dvol[e], g.a[e]);
+            double dvol;
+            ops::predictor_element(sum, o, l, g.vol[e], dvol, g.a[e]);
+            if (g.dvol)
+                g.dvol[e] = dvol;
             g.occ[e] = o;
             g.th_old[e] = g.th[e];
         }
@@ -309,17 +379,20 @@ MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& 
     const double* __restrict th = g.th + e0;
     double* __restrict th_old = g.th_old + e0;
     double* __restrict vol = g.vol + e0;
-    double* __restrict dvol = g.dvol + e0;
+    double unused[block_elements]; // Δϑ when it is not recorded (a segment is in one block)
+    double* __restrict dvol = g.dvol ? g.dvol + e0 : unused;
     double* __restrict a = g.a + e0;
     double* __restrict occ = g.occ + e0;
     const double* __restrict wx[6];
     const std::int64_t* __restrict cnt[6];
     bool use[6];
+    const int block = seg.e0 / block_elements;
     for (int s = 0; s < 6; ++s) {
         // Unused slots read slot 0's pairs (valid memory) and add nothing.
-        const int b = s < seg.deg ? seg.base[s] : seg.base[0];
-        wx[s] = g.wx + b;
-        cnt[s] = g.counts + b;
+        const int k = s < seg.deg ? s : 0;
+        const PairWork wk = wm.at(block + seg.wblock[k]);
+        wx[s] = wk.wx + seg.wlocal[k];
+        cnt[s] = wk.counts + seg.wlocal[k];
         use[s] = s < seg.deg;
     }
 #pragma omp simd
@@ -342,19 +415,19 @@ MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& 
 /// (force −F, written x + (−F), which is x − F exactly; lever arm q_j = r − q_i). An inactive
 /// face adds +0.0, which changes no sum.
 template <bool J>
-MCAFRAC_INLINE void face_slot(const GatherArgs& g, long p, int nb, double* __restrict axx,
-                              double* __restrict ayy, double* __restrict axy,
-                              double* __restrict afx, double* __restrict afy,
-                              double* __restrict atq) {
+MCAFRAC_INLINE void face_slot(const GatherArgs& g, long p, const PairWork& wk, long s, int nb,
+                              double* __restrict axx, double* __restrict ayy,
+                              double* __restrict axy, double* __restrict afx,
+                              double* __restrict afy, double* __restrict atq) {
     const double* __restrict sig = g.sigma + p;
     const double* __restrict tau = g.tau + p;
-    const double* __restrict sv = g.sv + p;
-    const double* __restrict tv = g.tv + p;
+    const double* __restrict sv = wk.sv + s;
+    const double* __restrict tv = wk.tv + s;
     const double* __restrict nx = g.nx + p;
     const double* __restrict ny = g.ny + p;
     const double* __restrict r = g.r + p;
     const double* __restrict qi = g.qi + p;
-    const std::int64_t* __restrict bonded = g.bonded + p;
+    const std::int64_t* __restrict bonded = wk.bonded + s;
     const double w = g.w, S = g.S;
 #pragma omp simd
     for (int t = 0; t < nb; ++t) {
@@ -374,7 +447,8 @@ MCAFRAC_INLINE void face_slot(const GatherArgs& g, long p, int nb, double* __res
 
 /// Element tensors and forces of a segment; returns whether an element reached the von Mises
 /// bound (or is not finite).
-MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegment& seg) {
+MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegment& seg,
+                                        const WorkMap& wm) {
     const double w = g.w, S = g.S, q_safe = g.q_safe;
     const bool bound = g.bound;
     long hot = 0;
@@ -383,7 +457,9 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
             double xx = 0.0, yy = 0.0, xy = 0.0, sx = 0.0, sy = 0.0, sm = 0.0;
             for (int k = g.begin[e]; k < g.begin[e + 1]; ++k) {
                 const std::uint32_t code = g.adj[k], p = code >> 1;
-                if (!ops::face_active(g.bonded[p] != 0, g.sigma[p]))
+                const PairWork wk = wm.at(g.pj[p] / block_elements);
+                const int s = g.pair_local[p];
+                if (!ops::face_active(wk.bonded[s] != 0, g.sigma[p]))
                     continue;
                 const ops::FaceTensor t =
                     ops::face_tensor(g.sigma[p], g.tau[p], g.nx[p], g.ny[p], w);
@@ -391,7 +467,7 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
                 yy += t.yy;
                 xy += t.xy;
                 const ops::FaceForce f =
-                    ops::face_force(g.sigma[p], g.sv[p], g.tau[p], g.tv[p], g.nx[p], g.ny[p], S);
+                    ops::face_force(g.sigma[p], wk.sv[s], g.tau[p], wk.tv[s], g.nx[p], g.ny[p], S);
                 if (code & 1u) { // e is j: −F, lever arm q_j = r − q_i
                     sx -= f.fx;
                     sy -= f.fy;
@@ -410,10 +486,8 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
             g.fx[e] = sx;
             g.fy[e] = sy;
             g.tq[e] = sm;
-            if (bound) {
-                g.q[e] = ops::von_mises_sq(xx, yy, xy, zz);
-                hot |= !(g.q[e] < q_safe); // NaN counts as hot
-            }
+            if (bound)
+                hot |= !(ops::von_mises_sq(xx, yy, xy, zz) < q_safe); // NaN counts as hot
         }
         return hot != 0;
     }
@@ -421,6 +495,10 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
     // base[k] + t, so every slot is a unit-stride loop, and each element still adds its faces
     // in ascending pair order (slot order).
     const double zz_factor = g.law[seg.material].zz_factor;
+    const int block = seg.e0 / block_elements;
+    PairWork wk[6];
+    for (int k = 0; k < seg.deg; ++k)
+        wk[k] = wm.at(block + seg.wblock[k]);
     constexpr int B = 256;
     double axx[B], ayy[B], axy[B], afx[B], afy[B], atq[B];
     for (int b = 0; b < seg.len; b += B) {
@@ -428,11 +506,11 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
         for (int t = 0; t < nb; ++t)
             axx[t] = ayy[t] = axy[t] = afx[t] = afy[t] = atq[t] = 0.0;
         for (int k = 0; k < seg.deg; ++k) {
-            const long p = seg.base[k] + b;
+            const long p = seg.base[k] + b, s = seg.wlocal[k] + b;
             if ((seg.side >> k) & 1u)
-                face_slot<true>(g, p, nb, axx, ayy, axy, afx, afy, atq);
+                face_slot<true>(g, p, wk[k], s, nb, axx, ayy, axy, afx, afy, atq);
             else
-                face_slot<false>(g, p, nb, axx, ayy, axy, afx, afy, atq);
+                face_slot<false>(g, p, wk[k], s, nb, axx, ayy, axy, afx, afy, atq);
         }
         const long e0 = seg.e0 + b;
         double* __restrict sxx = g.sxx + e0;
@@ -442,7 +520,6 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
         double* __restrict fx = g.fx + e0;
         double* __restrict fy = g.fy + e0;
         double* __restrict tq = g.tq + e0;
-        double* __restrict q = g.q + e0;
 #pragma omp simd reduction(| : hot)
         for (int t = 0; t < nb; ++t) {
             const double xx = axx[t], yy = ayy[t], xy = axy[t];
@@ -454,11 +531,8 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
             fx[t] = afx[t];
             fy[t] = afy[t];
             tq[t] = atq[t];
-            if (bound) {
-                const double qe = ops::von_mises_sq(xx, yy, xy, zz);
-                q[t] = qe;
-                hot |= !(qe < q_safe) ? 1 : 0; // NaN counts as hot
-            }
+            if (bound) // NaN counts as hot
+                hot |= !(ops::von_mises_sq(xx, yy, xy, zz) < q_safe) ? 1 : 0;
         }
     }
     return hot != 0;
@@ -467,28 +541,31 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
 // ---- The kernel sets ----
 
 struct Kernels {
-    void (*kick)(const KickArgs&, long, long, bool);
-    void (*kinematics)(const KinArgs&, const PairSegment&, bool);
-    void (*update)(const UpdateArgs&, const PairSegment&);
-    void (*mean_stress)(const GatherArgs&, const ElementSegment&);
-    bool (*tensors_forces)(const GatherArgs&, const ElementSegment&);
+    void (*kick)(const KickArgs&, const ElementSegment&, bool);
+    void (*kinematics)(const KinArgs&, const PairSegment&, bool, const WorkMap&);
+    void (*update)(const UpdateArgs&, const PairSegment&, const WorkMap&);
+    void (*mean_stress)(const GatherArgs&, const ElementSegment&, const WorkMap&);
+    bool (*tensors_forces)(const GatherArgs&, const ElementSegment&, const WorkMap&);
 };
 
 #define MCAFRAC_KERNEL_SET(NAME, ATTR)                                                             \
-    ATTR void kick_##NAME(const KickArgs& k, long e0, long e1, bool drift) {                       \
-        kick_body(k, e0, e1, drift);                                                               \
+    ATTR void kick_##NAME(const KickArgs& k, const ElementSegment& s, bool drift) {                \
+        kick_body(k, s, drift);                                                                    \
     }                                                                                              \
-    ATTR void kinematics_##NAME(const KinArgs& k, const PairSegment& s, bool periodic) {           \
-        kinematics_body(k, s, periodic);                                                           \
+    ATTR void kinematics_##NAME(const KinArgs& k, const PairSegment& s, bool periodic,             \
+                                const WorkMap& wm) {                                               \
+        kinematics_body(k, s, periodic, wm);                                                       \
     }                                                                                              \
-    ATTR void update_##NAME(const UpdateArgs& u, const PairSegment& s) {                           \
-        update_body(u, s);                                                                         \
+    ATTR void update_##NAME(const UpdateArgs& u, const PairSegment& s, const WorkMap& wm) {        \
+        update_body(u, s, wm);                                                                     \
     }                                                                                              \
-    ATTR void mean_stress_##NAME(const GatherArgs& g, const ElementSegment& s) {                   \
-        mean_stress_body(g, s);                                                                    \
+    ATTR void mean_stress_##NAME(const GatherArgs& g, const ElementSegment& s,                     \
+                                 const WorkMap& wm) {                                              \
+        mean_stress_body(g, s, wm);                                                                \
     }                                                                                              \
-    ATTR bool tensors_forces_##NAME(const GatherArgs& g, const ElementSegment& s) {                \
-        return tensors_forces_body(g, s);                                                          \
+    ATTR bool tensors_forces_##NAME(const GatherArgs& g, const ElementSegment& s,                  \
+                                    const WorkMap& wm) {                                           \
+        return tensors_forces_body(g, s, wm);                                                      \
     }                                                                                              \
     constexpr Kernels kernels_##NAME{kick_##NAME, kinematics_##NAME, update_##NAME,                \
                                      mean_stress_##NAME, tensors_forces_##NAME};
@@ -617,12 +694,9 @@ void FastPath::build(const Model& model, const ElementStore& el, const PairStore
         inv_mass_[e] = 1.0 / el.mass[e];
         inv_inertia_[e] = 1.0 / el.inertia[e];
     }
-    wx_.assign(m_, 0.0);
-    q_.assign(n_, 0.0);
-    counts_.assign(m_, 0);
-    bonded_.assign(m_, 0);
     thread_breaks_.resize(static_cast<std::size_t>(threads_));
     build_segments(el, pr);
+    work_key_[0] = -1; // lay out the work arrays again at the next step
 }
 
 void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
@@ -644,7 +718,12 @@ void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
             for (int a = p; a < q;) {
                 const int jb = pr.j[a] / block_elements;
                 const int end = std::min(q, a + (jb + 1) * block_elements - pr.j[a]);
-                runs[jb].push_back({a, end - a, pr.i[a], pr.j[a], pair_class_[a]});
+                PairSegment seg{a, end - a, pr.i[a], pr.j[a], pair_class_[a], jb};
+                seg.eta = pr.eta[a];
+                seg.eta_uniform = true;
+                for (int b = a; b < end; ++b)
+                    seg.eta_uniform = seg.eta_uniform && pr.eta[b] == seg.eta;
+                runs[jb].push_back(seg);
                 a = end;
             }
             run_pairs_ += static_cast<std::size_t>(q - p);
@@ -664,25 +743,47 @@ void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
         for (std::size_t k = 0; k < loose[b].size(); k += max_segment) {
             const int len =
                 static_cast<int>(std::min<std::size_t>(max_segment, loose[b].size() - k));
-            pair_segments_.push_back({static_cast<int>(indexed_pairs_.size()), len, -1, -1, 0});
+            pair_segments_.push_back({static_cast<int>(indexed_pairs_.size()), len, -1, -1, 0, b});
             indexed_pairs_.insert(indexed_pairs_.end(), loose[b].begin() + static_cast<long>(k),
                                   loose[b].begin() + static_cast<long>(k) + len);
         }
         pair_block_[b + 1] = static_cast<int>(pair_segments_.size());
     }
+    // Work arrays: a block's pairs in the order of its segments (its runs by ascending pair
+    // index, then its indexed pairs), so that consecutive pairs of one block and one run, or of
+    // adjacent runs, have consecutive work offsets.
+    pair_local_.assign(static_cast<std::size_t>(m), 0);
+    work_p_ = 0;
+    for (int b = 0; b < blocks_; ++b) {
+        int offset = 0;
+        for (int s = pair_block_[b]; s < pair_block_[b + 1]; ++s) {
+            PairSegment& seg = pair_segments_[s];
+            seg.w = offset;
+            for (int t = 0; t < seg.len; ++t)
+                pair_local_[seg.i0 < 0 ? indexed_pairs_[seg.p0 + t] : seg.p0 + t] = offset + t;
+            offset += seg.len;
+        }
+        work_p_ = std::max(work_p_, offset);
+    }
+    work_p_ = (work_p_ + 7) / 8 * 8; // 64-byte multiples
     // Element runs: consecutive elements of one block and one material whose slots continue by
     // one pair.
     element_segments_.clear();
     element_block_.assign(static_cast<std::size_t>(blocks_) + 1, 0);
     run_elements_ = 0;
     auto degree = [&](int e) { return adj_begin_[e + 1] - adj_begin_[e]; };
+    auto pair_block = [&](std::uint32_t code) { return pr.j[code >> 1] / block_elements; };
     auto continues = [&](int e) { // element e continues the run of e − 1
         const int deg = degree(e);
         if (e % block_elements == 0 || deg != degree(e - 1) || el.material[e] != el.material[e - 1])
             return false;
-        for (int s = 0; s < deg; ++s)
-            if (adj_[adj_begin_[e] + s] != adj_[adj_begin_[e - 1] + s] + 2u)
+        for (int s = 0; s < deg; ++s) {
+            // The next pair, and the next work entry of the same block.
+            const std::uint32_t code = adj_[adj_begin_[e] + s], prev = adj_[adj_begin_[e - 1] + s];
+            if (code != prev + 2u || pair_block(code) != pair_block(prev) ||
+                pair_local_[code >> 1] != pair_local_[prev >> 1] + 1)
                 return false;
+        }
         return true;
     };
     for (int e = 0; e < n;) {
@@ -702,6 +803,8 @@ void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
                 const std::uint32_t code = adj_[adj_begin_[e] + k];
                 s.base[k] = static_cast<int>(code >> 1);
                 s.side = static_cast<std::uint8_t>(s.side | ((code & 1u) << k));
+                s.wblock[k] = pair_block(code) - e / block_elements;
+                s.wlocal[k] = pair_local_[code >> 1];
             }
             element_segments_.push_back(s);
             run_elements_ += static_cast<std::size_t>(len);
@@ -720,6 +823,16 @@ void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
             element_block_[(e - 1) / block_elements + 1] =
                 static_cast<int>(element_segments_.size());
     }
+    // Segments whose elements all have the same 1/m and 1/J (one material, as built): the
+    // kicks take them from the segment.
+    for (ElementSegment& s : element_segments_) {
+        s.inv_mass = inv_mass_[s.e0];
+        s.inv_inertia = inv_inertia_[s.e0];
+        s.mass_uniform = true;
+        for (int e = s.e0; e < s.e0 + s.len; ++e)
+            s.mass_uniform =
+                s.mass_uniform && inv_mass_[e] == s.inv_mass && inv_inertia_[e] == s.inv_inertia;
+    }
 }
 
 double FastPath::run_fraction_elements() const {
@@ -735,12 +848,12 @@ std::size_t FastPath::memory_bytes() const {
         adj_begin_.capacity() * sizeof(int) + adj_.capacity() * sizeof(std::uint32_t) +
         pair_class_.capacity() * sizeof(std::uint16_t) +
         class_constants_.capacity() * sizeof(PairConstants) +
-        (inv_mass_.capacity() + inv_inertia_.capacity() + wx_.capacity() + q_.capacity()) *
-            sizeof(double) +
-        (counts_.capacity() + bonded_.capacity()) * sizeof(std::int64_t) +
+        (inv_mass_.capacity() + inv_inertia_.capacity() + work_d_.capacity()) * sizeof(double) +
+        work_i_.capacity() * sizeof(std::int64_t) +
         pair_segments_.capacity() * sizeof(PairSegment) +
         element_segments_.capacity() * sizeof(ElementSegment) +
-        (indexed_pairs_.capacity() + pair_block_.capacity() + element_block_.capacity()) *
+        (indexed_pairs_.capacity() + pair_block_.capacity() + element_block_.capacity() +
+         pair_local_.capacity() + block_slot_.capacity()) *
             sizeof(int);
     for (const auto& t : thread_breaks_)
         b += t.capacity() * sizeof(BreakEvent);
@@ -768,10 +881,13 @@ FastPath::KickArgs FastPath::kick_args(ElementStore& el, double dt, double mass_
 void FastPath::kick(ElementStore& el, double dt, double mass_damping, bool drift) const {
     const KickArgs k = kick_args(el, dt, mass_damping);
     const Kernels& K = kernels(isa_index_);
-    const long n = count(n_), block = 1024;
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) if (parallel())
-    for (long b = 0; b < (n + block - 1) / block; ++b)
-        K.kick(k, b * block, std::min(n, (b + 1) * block), drift);
+    const ElementSegment* seg = element_segments_.data();
+    const int* eblk = element_block_.data();
+    // By blocks of block_elements elements: element segments do not cross them.
+#pragma omp parallel for schedule(dynamic, 4) num_threads(threads_) if (parallel())
+    for (int b = 0; b < blocks_; ++b)
+        for (int s = eblk[b]; s < eblk[b + 1]; ++s)
+            K.kick(k, seg[s], drift);
 }
 
 void FastPath::kick_drift(ElementStore& el, double dt, double mass_damping) const {
@@ -797,11 +913,8 @@ FastPath::KinArgs FastPath::kin_args(const Box& box, const Model& model, Element
             pr.qi.data(),
             pr.sigma.data(),
             pr.bonded.data(),
-            bonded_.data(),
-            pr.dr.data(),
-            pr.dl.data(),
-            wx_.data(),
-            counts_.data(),
+            record_work_ && pr.dr.size() == m_ ? pr.dr.data() : nullptr,
+            record_work_ && pr.dl.size() == m_ ? pr.dl.data() : nullptr,
             pair_class_.data(),
             class_constants_.data(),
             model.w,
@@ -811,14 +924,20 @@ FastPath::KinArgs FastPath::kin_args(const Box& box, const Model& model, Element
 
 FastPath::UpdateArgs FastPath::update_args(const Model& model, double dt, const ElementStore& el,
                                            PairStore& pr) {
-    return {pr.i.data(),          pr.j.data(),
-            el.a.data(),          pr.dr.data(),
-            pr.dl.data(),         pr.eta.data(),
-            bonded_.data(),       pr.sigma.data(),
-            pr.tau.data(),        pr.sigma_v.data(),
-            pr.tau_v.data(),      pr.qi.data(),
-            pair_class_.data(),   class_constants_.data(),
-            1.0 / (dt * model.d), model.friction,
+    const bool record = record_work_ && pr.sigma_v.size() == m_ && pr.tau_v.size() == m_;
+    return {pr.i.data(),
+            pr.j.data(),
+            el.a.data(),
+            pr.eta.data(),
+            pr.sigma.data(),
+            pr.tau.data(),
+            pr.qi.data(),
+            record ? pr.sigma_v.data() : nullptr,
+            record ? pr.tau_v.data() : nullptr,
+            pair_class_.data(),
+            class_constants_.data(),
+            1.0 / (dt * model.d),
+            model.friction,
             indexed_pairs_.data()};
 }
 
@@ -831,19 +950,16 @@ FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRul
     g.law = model.law.data();
     g.w = model.w;
     g.S = model.S;
-    g.wx = wx_.data();
-    g.counts = counts_.data();
+    g.pj = pr.j.data();
+    g.pair_local = pair_local_.data();
     g.th = el.theta.data();
     g.th_old = el.theta_old.data();
     g.vol = el.vol.data();
-    g.dvol = el.dvol.data();
+    g.dvol = record_work_ && el.dvol.size() == n_ ? el.dvol.data() : nullptr;
     g.a = el.a.data();
     g.occ = el.occupancy.data();
-    g.bonded = bonded_.data();
     g.sigma = pr.sigma.data();
     g.tau = pr.tau.data();
-    g.sv = pr.sigma_v.data();
-    g.tv = pr.tau_v.data();
     g.nx = pr.nx.data();
     g.ny = pr.ny.data();
     g.r = pr.r.data();
@@ -855,7 +971,6 @@ FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRul
     g.fx = el.fx.data();
     g.fy = el.fy.data();
     g.tq = el.torque.data();
-    g.q = q_.data();
     if (rule) {
         bound_ = von_mises_bound(*rule);
         g.bound = bound_ > 0;
@@ -864,45 +979,106 @@ FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRul
     return g;
 }
 
+int FastPath::lag() const {
+    return (reach_ + block_elements - 1) / block_elements;
+}
+
+int FastPath::sweep_regions(bool par) const {
+    // 1 without threads, else about 4 per thread of at least 4L + 4 blocks.
+    if (!par)
+        return 1;
+    return std::max(1, std::min(4 * threads_, blocks_ / (4 * lag() + 4)));
+}
+
+void FastPath::prepare_work(bool fused) {
+    const bool par = parallel();
+    const int team = par ? threads_ : 1;
+    const int regions = fused ? sweep_regions(par) : 0;
+    const int key[3] = {fused ? 1 : 0, fused ? team : 0, regions};
+    if (std::equal(key, key + 3, work_key_))
+        return;
+    std::copy(key, key + 3, work_key_);
+    block_slot_.assign(static_cast<std::size_t>(blocks_), -1);
+    int slots = 0;
+    if (!fused) {
+        // Phase by phase: every block's values live from one phase to the next.
+        for (int b = 0; b < blocks_; ++b)
+            block_slot_[b] = slots++;
+        ring_ = 1;
+    } else {
+        // A block's values are written by K(b) and U(b) and last read by F(b), 2L blocks later
+        // in the sweep: a ring of 2L + 1 slots per thread. The blocks that the threaded sweep
+        // leaves for after its barriers, and those whose values these read (the first and the
+        // last 2L blocks of a region but at the ends of the sample), keep theirs.
+        const int L = lag();
+        for (int r = 0; r < regions; ++r) {
+            const int S = static_cast<int>(static_cast<long>(blocks_) * r / regions);
+            const int E = static_cast<int>(static_cast<long>(blocks_) * (r + 1) / regions);
+            for (int b = S; b < E; ++b)
+                if ((S != 0 && b < S + 2 * L) || (E != blocks_ && b >= E - 2 * L))
+                    block_slot_[b] = slots++;
+        }
+        ring_ = std::max(1, std::min(2 * L + 1, blocks_));
+    }
+    ring_base_ = slots;
+    slots += fused ? team * ring_ : 0;
+    const std::size_t P = static_cast<std::size_t>(work_p_);
+    work_d_.resize(static_cast<std::size_t>(slots) * 5 * P);
+    work_i_.resize(static_cast<std::size_t>(slots) * 2 * P);
+}
+
+FastPath::WorkMap FastPath::work_map(int thread) {
+    return {work_d_.data(),     work_i_.data(), work_p_,
+            block_slot_.data(), ring_,          ring_base_ + thread * ring_};
+}
+
 void FastPath::kinematics(const Box& box, const Model& model, ElementStore& el, PairStore& pr) {
+    prepare_work(false);
     const KinArgs k = kin_args(box, model, el, pr);
     const bool periodic = box.periodic_x || box.periodic_y;
     const Kernels& K = kernels(isa_index_);
     const PairSegment* seg = pair_segments_.data();
+    const WorkMap wm = work_map(0);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) if (parallel())
     for (long s = 0; s < count(pair_segments_.size()); ++s)
-        K.kinematics(k, seg[s], periodic);
+        K.kinematics(k, seg[s], periodic, wm);
 }
 
 void FastPath::mean_stress(const Model& model, ElementStore& el, const PairStore& pr) {
+    prepare_work(false);
     const GatherArgs g = gather_args(model, nullptr, el, pr);
     const Kernels& K = kernels(isa_index_);
     const ElementSegment* seg = element_segments_.data();
+    const WorkMap wm = work_map(0);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) if (parallel())
     for (long s = 0; s < count(element_segments_.size()); ++s)
-        K.mean_stress(g, seg[s]);
+        K.mean_stress(g, seg[s], wm);
 }
 
 void FastPath::pair_update(const Model& model, double dt, const ElementStore& el, PairStore& pr) {
+    prepare_work(false);
     const UpdateArgs u = update_args(model, dt, el, pr);
     const Kernels& K = kernels(isa_index_);
     const PairSegment* seg = pair_segments_.data();
+    const WorkMap wm = work_map(0);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) if (parallel())
     for (long s = 0; s < count(pair_segments_.size()); ++s)
-        K.update(u, seg[s]);
+        K.update(u, seg[s], wm);
 }
 
 void FastPath::tensors_forces(const Model& model, const FractureRule& rule, ElementStore& el,
                               const PairStore& pr) {
+    prepare_work(false);
     const GatherArgs g = gather_args(model, &rule, el, pr);
     const Kernels& K = kernels(isa_index_);
     const ElementSegment* seg = element_segments_.data();
+    const WorkMap wm = work_map(0);
     bool hot = false;
 #pragma omp parallel for schedule(dynamic, 1) reduction(||                                         \
                                                         : hot)                                     \
     num_threads(threads_) if (parallel())
     for (long s = 0; s < count(element_segments_.size()); ++s)
-        hot = K.tensors_forces(g, seg[s]) || hot;
+        hot = K.tensors_forces(g, seg[s], wm) || hot;
     any_hot_ = hot;
 }
 
@@ -917,6 +1093,10 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
     // (dynamic schedule); the blocks whose dependencies cross a region boundary are done after
     // the sweep, phase by phase, between barriers. Every item is computed from the same inputs
     // as in the phase-by-phase loops, so the results are the same.
+    // The pairs' work values of a block (Δr, Δl, the predictor's terms, σ_v, τ_v) go to a
+    // ring of slots per thread that is reused every 2L + 1 blocks (prepare_work), so they are
+    // not written to memory.
+    prepare_work(true);
     const KinArgs k = kin_args(box, model, el, pr);
     const UpdateArgs u = update_args(model, dt, el, pr);
     const GatherArgs g = gather_args(model, &rule, el, pr);
@@ -927,36 +1107,33 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
     const int* pblk = pair_block_.data();
     const int* eblk = element_block_.data();
     const int nb = blocks_;
-    const int L = (reach_ + block_elements - 1) / block_elements;
+    const int L = lag();
     const bool par = parallel();
-    // Regions: 1 without threads, else about 4 per thread of at least 4L + 4 blocks.
-    int regions = 1;
-    if (par)
-        regions = std::max(1, std::min(4 * threads_, nb / (4 * L + 4)));
+    const int regions = sweep_regions(par);
     auto region_begin = [&](int r) {
         return static_cast<int>(static_cast<long>(nb) * r / regions);
     };
-    auto do_k = [&](int b) {
+    auto do_k = [&](int b, const WorkMap& wm) {
         for (int s = pblk[b]; s < pblk[b + 1]; ++s)
-            K.kinematics(k, pseg[s], periodic);
+            K.kinematics(k, pseg[s], periodic, wm);
     };
-    auto do_m = [&](int b) {
+    auto do_m = [&](int b, const WorkMap& wm) {
         for (int s = eblk[b]; s < eblk[b + 1]; ++s)
-            K.mean_stress(g, eseg[s]);
+            K.mean_stress(g, eseg[s], wm);
     };
-    auto do_u = [&](int b) {
+    auto do_u = [&](int b, const WorkMap& wm) {
         for (int s = pblk[b]; s < pblk[b + 1]; ++s)
-            K.update(u, pseg[s]);
+            K.update(u, pseg[s], wm);
     };
     const bool kick = kick_damping >= 0;
     const KickArgs ka = kick_args(el, dt, kick ? kick_damping : 0.0);
-    auto do_f = [&](int b) {
+    auto do_f = [&](int b, const WorkMap& wm) {
         bool hot = false;
-        for (int s = eblk[b]; s < eblk[b + 1]; ++s)
-            hot = K.tensors_forces(g, eseg[s]) || hot;
-        if (kick)
-            K.kick(ka, static_cast<long>(b) * block_elements,
-                   std::min(count(n_), static_cast<long>(b + 1) * block_elements), false);
+        for (int s = eblk[b]; s < eblk[b + 1]; ++s) {
+            hot = K.tensors_forces(g, eseg[s], wm) || hot;
+            if (kick) // the segment's forces are final
+                K.kick(ka, eseg[s], false);
+        }
         return hot;
     };
     // Which items of region [S, E) its own sweep can do (the others wait for the barriers).
@@ -970,21 +1147,23 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
     bool hot = false;
 #pragma omp parallel num_threads(threads_) if (par)
     {
+        // This thread's ring; the blocks left for after the barriers have their own slots.
+        const WorkMap wm = work_map(thread_id());
 #pragma omp for schedule(dynamic, 1) reduction(|| : hot)
         for (int r = 0; r < regions; ++r) {
             const Region R{region_begin(r), region_begin(r + 1), nb, L};
             for (int kb = R.S; kb < R.E + 2 * L; ++kb) {
                 if (kb < R.E)
-                    do_k(kb);
+                    do_k(kb, wm);
                 const int b1 = kb - L, b2 = kb - 2 * L;
                 if (b1 >= R.S && b1 < R.E) {
                     if (R.m_ok(b1))
-                        do_m(b1);
+                        do_m(b1, wm);
                     if (R.u_ok(b1))
-                        do_u(b1);
+                        do_u(b1, wm);
                 }
                 if (b2 >= R.S && b2 < R.E && R.f_ok(b2))
-                    hot = do_f(b2) || hot;
+                    hot = do_f(b2, wm) || hot;
             }
         }
         if (regions > 1) {
@@ -993,21 +1172,21 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
                 const Region R{region_begin(r), region_begin(r + 1), nb, L};
                 for (int b = R.S; b < R.E; ++b)
                     if (!R.m_ok(b))
-                        do_m(b);
+                        do_m(b, wm);
             }
 #pragma omp for schedule(dynamic, 1)
             for (int r = 0; r < regions; ++r) {
                 const Region R{region_begin(r), region_begin(r + 1), nb, L};
                 for (int b = R.S; b < R.E; ++b)
                     if (!R.u_ok(b))
-                        do_u(b);
+                        do_u(b, wm);
             }
 #pragma omp for schedule(dynamic, 1) reduction(|| : hot)
             for (int r = 0; r < regions; ++r) {
                 const Region R{region_begin(r), region_begin(r + 1), nb, L};
                 for (int b = R.S; b < R.E; ++b)
                     if (!R.f_ok(b))
-                        hot = do_f(b) || hot;
+                        hot = do_f(b, wm) || hot;
             }
         }
     }
@@ -1028,10 +1207,10 @@ void FastPath::criteria(const FractureRule& rule, const ElementStore& el, const 
         return;
     // von Mises on the pair tensor Σ = ½(σ̄_i + σ̄_j): f = √q(Σ)/Y with q = von_mises_sq, a
     // positive semi-definite quadratic form, so q(Σ) ≤ ½(q(σ̄_i) + q(σ̄_j)). The gather has
-    // stored q per element; a pair with ½(q_i + q_j) < (0.99 Y)² has f < 1 beyond any rounding,
-    // and when no element reaches (0.99 Y)² no pair can break. The exact index (the shared
-    // evaluator, as in the reference) is computed for the other pairs, so the breaking pairs and
-    // their indices are those of the reference.
+    // checked q of every element; a pair with ½(q_i + q_j) < (0.99 Y)² has f < 1 beyond any
+    // rounding, and when no element reaches (0.99 Y)² no pair can break. The exact index (the
+    // shared evaluator, as in the reference) is computed for the other pairs, so the breaking pairs
+    // and their indices are those of the reference.
     const bool bound = bound_ > 0 && bound_ == von_mises_bound(rule);
     if (bound && !any_hot_)
         return;
@@ -1049,8 +1228,8 @@ void FastPath::criteria(const FractureRule& rule, const ElementStore& el, const 
     const double* __restrict syy = el.syy.data();
     const double* __restrict sxy = el.sxy.data();
     const double* __restrict szz = el.szz.data();
-    const double* __restrict q = q_.data();
     const double q_safe = bound_;
+    auto q = [&](int e) { return ops::von_mises_sq(sxx[e], syy[e], sxy[e], szz[e]); };
     int used = 1;
 #pragma omp parallel num_threads(threads_) if (parallel())
     {
@@ -1065,7 +1244,7 @@ void FastPath::criteria(const FractureRule& rule, const ElementStore& el, const 
             if (!bonded[p] || (rule.interface_only && !interface[p]))
                 continue;
             const int i = pi[p], j = pj[p];
-            if (bound && 0.5 * (q[i] + q[j]) < q_safe)
+            if (bound && 0.5 * (q(i) + q(j)) < q_safe)
                 continue;
             const Stress si{sxx[i], syy[i], sxy[i], szz[i]};
             const Stress sj{sxx[j], syy[j], sxy[j], szz[j]};

@@ -20,7 +20,11 @@
 //    and sweep() runs these four in one pass over blocks of elements, each block's phases lagged
 //    behind the kinematics just enough for their inputs to be final, so that the data of a step
 //    is read from memory about once (the default; Simulation::set_fused);
-//  - with the von Mises criterion the gather also stores q = σ_eq² per element: q of the pair
+//  - the pairs' per-step work values (Δr, Δl, predictor terms, bonded flags, σ_v, τ_v) are not
+//    kept in the pair store: the sweep holds them in a small ring of block-sized work arrays
+//    per thread, reused as it goes, so that they are never written to memory (σ_v and τ_v are
+//    copied to the stores, with Δr, Δl and Δϑ, only when set_record_work is on, the default);
+//  - with the von Mises criterion the gather also checks q = σ_eq² per element: q of the pair
 //    tensor is at most the mean of its elements' q, so pairs well below the threshold (all of
 //    them when no element is near it) are skipped without changing the list of breaks;
 //  - every loop is an OpenMP `for` over segments or chunks, dynamically scheduled (the results
@@ -55,8 +59,8 @@ enum class VectorIsa { best, sse2, avx2, avx512 };
 class FastPath {
 public:
     /// Builds the adjacency and the cached constants from the stores: pair topology (pr.i, pr.j),
-    /// el.material, el.mass, el.inertia. Call again (Simulation::refresh_constants) if any of
-    /// them changes. Everything else is read from the stores at every step.
+    /// el.material, el.mass, el.inertia, pr.eta. Call again (Simulation::refresh_constants) if
+    /// any of them changes. Everything else is read from the stores at every step.
     void build(const Model& model, const ElementStore& el, const PairStore& pr);
 
     /// First half kick and drift (phase kick_drift), `dt` the time step.
@@ -71,7 +75,7 @@ public:
     /// Pair stress update and viscous parts (phase pair_update).
     void pair_update(const Model& model, double dt, const ElementStore& el, PairStore& pr);
     /// Element tensors and forces in one gather (phases tensors and forces); with the von Mises
-    /// criterion it also stores q = σ_eq² per element for the bound used by criteria().
+    /// criterion it also finds whether an element reaches the bound used by criteria().
     void tensors_forces(const Model& model, const FractureRule& rule, ElementStore& el,
                         const PairStore& pr);
     /// kinematics, mean_stress, pair_update and tensors_forces fused in one sweep over blocks
@@ -83,6 +87,13 @@ public:
     /// pair order (phase criteria). Call after tensors_forces.
     void criteria(const FractureRule& rule, const ElementStore& el, const PairStore& pr,
                   std::vector<BreakEvent>& out);
+
+    /// With true (the default), the step also stores its work values that no later step reads
+    /// in pr.sigma_v, pr.tau_v, pr.dr, pr.dl and el.dvol, as the reference loops do; with false
+    /// these arrays are left alone and the values live only in the fast path's block work
+    /// arrays (less memory traffic per step).
+    void set_record_work(bool on) { record_work_ = on; }
+    bool record_work() const { return record_work_; }
 
     /// Selects the vector instruction set (VectorIsa::best by default); an ISA the CPU lacks
     /// falls back to the best one it has.
@@ -115,21 +126,34 @@ public:
     struct KinArgs;
     struct UpdateArgs;
     struct GatherArgs;
+    struct PairWork;
+    struct WorkMap;
     /// A range of pairs: a run (pairs p0 .. p0 + len − 1 with i = i0 + t, j = j0 + t, one class)
     /// or, when i0 < 0, indexed: the pairs indexed_pairs_[p0 .. p0 + len − 1], through pr.i, pr.j.
+    /// Its t-th pair has the step's work values at index w + t of its block's work arrays.
     struct PairSegment {
         int p0 = 0, len = 0;
         int i0 = -1, j0 = -1; ///< i0 < 0: indexed
         int cls = 0;
+        int block = 0; ///< the block of the pairs' j
+        int w = 0;     ///< offset in the block's work arrays
+        /// A run whose pairs all have pr.eta = eta (then read from here, not per pair).
+        bool eta_uniform = false;
+        double eta = 0;
     };
     /// A range of elements: a run (slot k of element e0 + t is pair base[k] + t, e is j in it
-    /// when bit k of `side` is set, slots k ≥ deg unused) or indexed (CSR adjacency).
+    /// when bit k of `side` is set, slots k ≥ deg unused; the pair's work values are at index
+    /// wlocal[k] + t of the work arrays of block e0/block + wblock[k]) or indexed (CSR
+    /// adjacency). When mass_uniform, all its elements have 1/m = inv_mass, 1/J = inv_inertia.
     struct ElementSegment {
         int e0 = 0, len = 0;
         int deg = -1; ///< −1: indexed
         int material = 0;
         std::uint8_t side = 0;
         int base[6] = {};
+        int wblock[6] = {}, wlocal[6] = {};
+        bool mass_uniform = false;
+        double inv_mass = 0, inv_inertia = 0;
     };
 
 private:
@@ -141,6 +165,13 @@ private:
     GatherArgs gather_args(const Model& model, const FractureRule* rule, ElementStore& el,
                            const PairStore& pr);
     void build_segments(const ElementStore& el, const PairStore& pr);
+    /// Lag L of the fused sweep in blocks, and its number of regions.
+    int lag() const;
+    int sweep_regions(bool par) const;
+    /// Lays out the work arrays for the sweep (fused) or the phase-by-phase calls; a no-op when
+    /// the layout is already the one needed (it allocates only when it changes).
+    void prepare_work(bool fused);
+    WorkMap work_map(int thread);
     VectorIsa isa_ = VectorIsa::best;
     int isa_index_ = 0;
     // Segments by block of block_elements elements (a pair belongs to the block of its j):
@@ -161,16 +192,24 @@ private:
     std::vector<std::uint16_t> pair_class_;      ///< material_i · M + material_j
     std::vector<PairConstants> class_constants_; ///< M² entries
     std::vector<double> inv_mass_, inv_inertia_;
-    // Predictor face terms of this step: w·X and whether the face counts.
-    std::vector<double> wx_;
-    std::vector<std::int64_t> counts_;
-    // pr.bonded as 64-bit integers, copied by kinematics() for the step's vector loops.
-    std::vector<std::int64_t> bonded_;
+    // The step's work values of the pairs (Δr, Δl, the predictor's w·X and flag, bonded as a
+    // 64-bit integer, σ_v, τ_v), by block: a block's pairs use one *slot* of work_p_ entries per
+    // array, at their offset PairSegment::w. The fused sweep keeps a ring of ring_ slots per
+    // thread, reused every ring_ blocks (the values of a block are dead 2L + 1 blocks later), so
+    // they stay in the caches; the blocks whose values cross a region boundary of the threaded
+    // sweep, and every block phase by phase, have a slot of their own (block_slot_ ≥ 0).
+    std::vector<int> pair_local_; ///< each pair's offset in its block's work arrays
+    int work_p_ = 0;
+    std::vector<double> work_d_;       ///< per slot: Δr, Δl, w·X, σ_v, τ_v (work_p_ each)
+    std::vector<std::int64_t> work_i_; ///< per slot: counts, bonded (work_p_ each)
+    std::vector<int> block_slot_;      ///< own slot of a block, or −1: the thread's ring
+    int ring_ = 1, ring_base_ = 0;     ///< ring slots per thread; first ring slot
+    int work_key_[3] = {-1, -1, -1};   ///< layout made for (fused, threads, regions)
+    bool record_work_ = true;
     std::vector<std::vector<BreakEvent>> thread_breaks_;
-    // von Mises bound: (0.99 Y)² (0 when not used), q per element, any element at or above it.
+    // von Mises bound: (0.99 Y)² (0 when not used); any element at or above it.
     static double von_mises_bound(const FractureRule& rule);
     double bound_ = 0;
-    std::vector<double> q_;
     bool any_hot_ = true;
 };
 

@@ -57,7 +57,8 @@ public:
     /// when the environment variable MCAFRAC_STEP_PATH is "reference". The reference loops' work
     /// arrays pr.r_new, pr.nx_new, pr.ny_new are allocated only while the reference path is
     /// selected (the fast path commits r and n in its kinematics loop); pr.dr and pr.dl hold the
-    /// step's increments on both paths.
+    /// step's increments on the reference path only (the fast path keeps them in its block work
+    /// arrays).
     void set_step_path(StepPath path);
     StepPath step_path() const { return path_; }
     /// OpenMP threads of the fast path. The default (0) is OMP_NUM_THREADS when that variable is
@@ -73,6 +74,13 @@ public:
     /// phase timed on its own). Results do not depend on it.
     void set_fused(bool fused) { fused_ = fused; }
     bool fused() const { return fused_; }
+    /// Whether the fast path stores the step's work values that no later step reads: the
+    /// viscous face stresses pr.sigma_v, pr.tau_v, the increments pr.dr, pr.dl and el.dvol
+    /// (default true; the reference path always does). With false it keeps them in its block
+    /// work arrays only, which saves memory traffic, and those arrays keep their old values:
+    /// for runs whose outputs do not read them. Results do not depend on it.
+    void set_record_work(bool on) { fast_.set_record_work(on); }
+    bool record_work() const { return fast_.record_work(); }
     /// Vector instruction set of the fast path (VectorIsa::best by default, or the environment
     /// variable MCAFRAC_VECTOR_ISA); results do not depend on it.
     void set_vector_isa(VectorIsa isa) { fast_.set_vector_isa(isa); }

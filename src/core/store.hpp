@@ -52,11 +52,14 @@ struct PairStore {
     // Elastic face stresses (Pa, tension +). For unbonded pairs these hold the virtual state
     // σ*, τ*; the face is then active (in contact) only while σ* < 0.
     std::vector<double> sigma, tau;
-    std::vector<double> sigma_v, tau_v;  ///< viscous parts of this step (Pa), never accumulated
+    /// Viscous parts of this step (Pa), never accumulated; not filled by the fast path when
+    /// Simulation::set_record_work(false).
+    std::vector<double> sigma_v, tau_v;
     std::vector<std::uint8_t> bonded;    ///< 1 = cohesive bond, 0 = contact only
     std::vector<std::uint8_t> interface; ///< 1 when i and j belong to different bodies
-    std::vector<double> eta;             ///< pair viscosity ζ·η_crit (Pa·s)
-    // Tentative kinematics of the current step (work arrays).
+    std::vector<double> eta; ///< pair viscosity ζ·η_crit (Pa·s); a constant (refresh_constants)
+    // Tentative kinematics of the current step (work arrays; not filled by the fast path when
+    // Simulation::set_record_work(false)).
     std::vector<double> dr, dl; ///< Δr, Δl (m)
     /// New distance (m) and normal: work arrays of the reference step path only (empty while
     /// Simulation runs the fast path, which commits r and n directly).

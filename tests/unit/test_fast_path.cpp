@@ -71,23 +71,21 @@ void run(Simulation& sim, int steps) {
         sim.step();
 }
 
-/// The fields compared between two runs.
-std::vector<std::pair<std::string, const std::vector<double>*>> fields(const Simulation& s) {
-    return {{"x", &s.el.x},
-            {"y", &s.el.y},
-            {"theta", &s.el.theta},
-            {"vx", &s.el.vx},
-            {"vy", &s.el.vy},
-            {"omega", &s.el.omega},
-            {"fx", &s.el.fx},
-            {"torque", &s.el.torque},
-            {"sxx", &s.el.sxx},
-            {"vol", &s.el.vol},
-            {"sigma", &s.pr.sigma},
-            {"tau", &s.pr.tau},
-            {"sigma_v", &s.pr.sigma_v},
-            {"qi", &s.pr.qi},
-            {"r", &s.pr.r}};
+/// The fields compared between two runs; with `work`, also the step's work values that the fast
+/// path stores only when Simulation::record_work() is on.
+std::vector<std::pair<std::string, const std::vector<double>*>> fields(const Simulation& s,
+                                                                       bool work = true) {
+    std::vector<std::pair<std::string, const std::vector<double>*>> f{
+        {"x", &s.el.x},         {"y", &s.el.y},
+        {"theta", &s.el.theta}, {"vx", &s.el.vx},
+        {"vy", &s.el.vy},       {"omega", &s.el.omega},
+        {"fx", &s.el.fx},       {"torque", &s.el.torque},
+        {"sxx", &s.el.sxx},     {"vol", &s.el.vol},
+        {"sigma", &s.pr.sigma}, {"tau", &s.pr.tau},
+        {"qi", &s.pr.qi},       {"r", &s.pr.r}};
+    if (work)
+        f.push_back({"sigma_v", &s.pr.sigma_v});
+    return f;
 }
 
 /// max |a − b| / max |b| over one field.
@@ -117,11 +115,13 @@ void expect_agree(const Simulation& fast, const Simulation& ref) {
         EXPECT_LE(relative_difference(*ff[f].second, *fr[f].second), 1e-12) << ff[f].first;
 }
 
+/// Bit-identical fields; the work values only when both runs recorded them.
 void expect_bit_identical(const Simulation& a, const Simulation& b) {
     ASSERT_EQ(a.el.n, b.el.n);
     EXPECT_EQ(a.broken_pairs(), b.broken_pairs());
     EXPECT_EQ(a.pr.bonded, b.pr.bonded);
-    const auto fa = fields(a), fb = fields(b);
+    const bool work = a.record_work() && b.record_work();
+    const auto fa = fields(a, work), fb = fields(b, work);
     for (std::size_t f = 0; f < fa.size(); ++f)
         EXPECT_EQ(differing_bits(*fa[f].second, *fb[f].second), 0u) << fa[f].first;
     EXPECT_EQ(differing_bits(a.el.occupancy, b.el.occupancy), 0u);
@@ -167,6 +167,40 @@ TEST_F(PunchRun, FastIsBitIdenticalToReference) {
     expect_bit_identical(*fast_, *ref_);
 }
 
+TEST_F(PunchRun, FastRecordsTheWorkValuesOfTheReference) {
+    // Simulation::record_work() is on by default: the fast path then stores the step's work
+    // values that it otherwise keeps in its block work arrays, as the reference loops do.
+    ASSERT_TRUE(fast_->record_work());
+    const std::vector<std::pair<std::string, const std::vector<double>*>> fast{
+        {"tau_v", &fast_->pr.tau_v},
+        {"dr", &fast_->pr.dr},
+        {"dl", &fast_->pr.dl},
+        {"dvol", &fast_->el.dvol},
+        {"a", &fast_->el.a}};
+    const std::vector<const std::vector<double>*> ref{&ref_->pr.tau_v, &ref_->pr.dr, &ref_->pr.dl,
+                                                      &ref_->el.dvol, &ref_->el.a};
+    for (std::size_t f = 0; f < fast.size(); ++f)
+        EXPECT_EQ(differing_bits(*fast[f].second, *ref[f]), 0u) << fast[f].first;
+}
+
+TEST(FastPath, NotRecordingTheWorkValuesChangesNothingElse) {
+    // set_record_work(false), as `mcafrac run` does: the state is bit for bit the same, and the
+    // work arrays of the stores are left alone, fused or phase by phase.
+    for (const bool fused : {true, false}) {
+        Simulation on = punch(1e-3, 30e-3, 15e-3, StepPath::fast);
+        Simulation off = punch(1e-3, 30e-3, 15e-3, StepPath::fast);
+        on.set_fused(fused);
+        off.set_fused(fused);
+        off.set_record_work(false);
+        run(on, 1500);
+        run(off, 1500);
+        EXPECT_GT(off.broken_pairs(), 0);
+        expect_bit_identical(on, off);
+        for (const auto* v : {&off.pr.sigma_v, &off.pr.tau_v, &off.pr.dr, &off.pr.dl, &off.el.dvol})
+            EXPECT_EQ(std::count(v->begin(), v->end(), 0.0), static_cast<long>(v->size()));
+    }
+}
+
 /// The other criteria and options take the fast path's exact branch (no bound).
 struct CriterionCase {
     const char* name;
@@ -205,6 +239,27 @@ INSTANTIATE_TEST_SUITE_P(
         CriterionCase{"drucker_prager", CriterionKind::drucker_prager, 150e6, 600e6, false, false},
         CriterionCase{"mohr_coulomb", CriterionKind::mohr_coulomb, 150e6, 600e6, true, true}),
     [](const ::testing::TestParamInfo<CriterionCase>& i) { return std::string(i.param.name); });
+
+TEST(FastPath, NonUniformMassesAndViscositiesBitIdenticalToReference) {
+    // Masses, inertias and viscosities that are not those of the material class (set by hand,
+    // then refresh_constants): the fast path's per-element and per-pair loads instead of the
+    // segment constants.
+    std::vector<Simulation> runs;
+    for (const StepPath path : {StepPath::fast, StepPath::reference}) {
+        Simulation sim = punch(1e-3, 30e-3, 15e-3, path);
+        for (std::size_t e = 0; e < sim.el.n; e += 7) {
+            sim.el.mass[e] *= 1.5;
+            sim.el.inertia[e] *= 1.25;
+        }
+        for (std::size_t p = 0; p < sim.pr.m; p += 5)
+            sim.pr.eta[p] *= 2.0;
+        sim.refresh_constants();
+        run(sim, 1500);
+        runs.push_back(std::move(sim));
+    }
+    EXPECT_GT(runs[1].broken_pairs(), 0);
+    expect_bit_identical(runs[0], runs[1]);
+}
 
 TEST(FastPath, PeriodicBoxBitIdenticalToReference) {
     Simulation fast = periodic_box(StepPath::fast);
@@ -316,13 +371,16 @@ TEST(StructuredLayout, FusedSweepOnThreadsWithRegions) {
     // regions whose boundary blocks are done after the sweep), threads from 0 elements up,
     // pulled fast enough to break bonds; 1 and 2 threads and the phase-by-phase loops agree bit
     // for bit, and with the reference path.
+    // Variant 4: 2 threads without recording the work values (the sweep's ring of work arrays
+    // per thread and the boundary blocks' own ones only).
     std::vector<Simulation> runs;
-    for (const int variant : {0, 1, 2, 3}) {
+    for (const int variant : {0, 1, 2, 3, 4}) {
         Simulation sim =
             punch(0.5e-3, 60e-3, 30e-3, variant == 3 ? StepPath::reference : StepPath::fast);
         sim.set_threads(variant == 0 ? 1 : 2);
         sim.set_parallel_threshold(0);
         sim.set_fused(variant != 2);
+        sim.set_record_work(variant != 4);
         run(sim, 400);
         runs.push_back(std::move(sim));
     }
@@ -330,6 +388,7 @@ TEST(StructuredLayout, FusedSweepOnThreadsWithRegions) {
     expect_bit_identical(runs[0], runs[1]);
     expect_bit_identical(runs[0], runs[2]);
     expect_bit_identical(runs[0], runs[3]);
+    expect_bit_identical(runs[0], runs[4]);
 }
 
 TEST(FastPath, OneThreadByDefault) {
