@@ -1,5 +1,8 @@
 #include "core/boundary.hpp"
 
+#include <algorithm>
+#include <numeric>
+
 namespace mcafrac {
 
 double Motion::displacement(double t) const {
@@ -41,24 +44,38 @@ void Constraints::add(const BoundaryCondition& bc, const std::vector<int>& membe
             break;
         }
     }
+    by_element_.resize(element_.size());
+    std::iota(by_element_.begin(), by_element_.end(), 0);
+    std::stable_sort(by_element_.begin(), by_element_.end(),
+                     [&](int a, int b) { return element_[a] < element_[b]; });
+}
+
+void Constraints::impose_position(std::size_t c, double t, ElementStore& el) const {
+    const int e = element_[c];
+    const double value = reference_[c] + motion_[c].displacement(t);
+    switch (component_[c]) {
+    case Component::x:
+        el.x[e] = value;
+        break;
+    case Component::y:
+        el.y[e] = value;
+        break;
+    case Component::theta:
+        el.theta[e] = value;
+        break;
+    }
 }
 
 void Constraints::impose_positions(double t, ElementStore& el) const {
-    for (std::size_t c = 0; c < element_.size(); ++c) {
-        const int e = element_[c];
-        const double value = reference_[c] + motion_[c].displacement(t);
-        switch (component_[c]) {
-        case Component::x:
-            el.x[e] = value;
-            break;
-        case Component::y:
-            el.y[e] = value;
-            break;
-        case Component::theta:
-            el.theta[e] = value;
-            break;
-        }
-    }
+    for (std::size_t c = 0; c < element_.size(); ++c)
+        impose_position(c, t, el);
+}
+
+void Constraints::impose_positions(double t, ElementStore& el, int e0, int e1) const {
+    auto c = std::lower_bound(by_element_.begin(), by_element_.end(), e0,
+                              [&](int k, int e) { return element_[k] < e; });
+    for (; c != by_element_.end() && element_[*c] < e1; ++c)
+        impose_position(static_cast<std::size_t>(*c), t, el);
 }
 
 void Constraints::impose_velocities(double t, ElementStore& el) const {

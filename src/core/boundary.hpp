@@ -37,11 +37,16 @@ public:
     void add(const BoundaryCondition& bc, const std::vector<int>& members, ElementStore& el);
     /// Imposes positions/angles at time t (after the drift).
     void impose_positions(double t, ElementStore& el) const;
+    /// The same for the elements e0 ≤ e < e1 only (the same values, and for one element in the
+    /// same order): for a drift done block by block.
+    void impose_positions(double t, ElementStore& el, int e0, int e1) const;
     /// Imposes velocities at time t (after the second kick).
     void impose_velocities(double t, ElementStore& el) const;
     std::size_t size() const { return element_.size(); }
 
 private:
+    void impose_position(std::size_t c, double t, ElementStore& el) const;
+    std::vector<int> by_element_; ///< the constraints stably sorted by element
     std::vector<int> element_;
     std::vector<Component> component_;
     std::vector<double> reference_;

@@ -1083,7 +1083,7 @@ void FastPath::tensors_forces(const Model& model, const FractureRule& rule, Elem
 }
 
 void FastPath::sweep(const Box& box, const Model& model, double dt, const FractureRule& rule,
-                     ElementStore& el, PairStore& pr, double kick_damping) {
+                     ElementStore& el, PairStore& pr, double kick_damping, const Drift* drift) {
     // Block b's kinematics (K) needs only the positions. Its mean-stress gather (M) needs K of
     // the pairs of its elements, whose j lie in blocks b .. b + L (L = ⌈reach/block⌉); its pair
     // update (U) needs M of the elements of its pairs, in blocks b − L .. b; its tensors and
@@ -1125,6 +1125,16 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
         for (int s = pblk[b]; s < pblk[b + 1]; ++s)
             K.update(u, pseg[s], wm);
     };
+    // With a drift, block b's first half kick, drift and imposed positions (D) come right
+    // before K(b): K(b) reads the positions of blocks b − L .. b only.
+    const KickArgs kd = kick_args(el, dt, drift ? drift->mass_damping : 0.0);
+    auto do_d = [&](int b) {
+        for (int s = eblk[b]; s < eblk[b + 1]; ++s)
+            K.kick(kd, eseg[s], true);
+        drift->constraints->impose_positions(
+            drift->time, el, b * block_elements,
+            std::min((b + 1) * block_elements, static_cast<int>(n_)));
+    };
     const bool kick = kick_damping >= 0;
     const KickArgs ka = kick_args(el, dt, kick ? kick_damping : 0.0);
     auto do_f = [&](int b, const WorkMap& wm) {
@@ -1143,18 +1153,32 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
         bool low_ok(int b) const { return b - L >= S || S == 0; }
         bool u_ok(int b) const { return m_ok(b) && low_ok(b); }
         bool f_ok(int b) const { return low_ok(b) && m_ok(std::min(b + L, nb - 1)); }
+        // D of the last L blocks is done before the sweep: the next region's K reads them.
+        bool d_ok(int b) const { return b < E - L || E == nb; }
     };
     bool hot = false;
 #pragma omp parallel num_threads(threads_) if (par)
     {
         // This thread's ring; the blocks left for after the barriers have their own slots.
         const WorkMap wm = work_map(thread_id());
+        if (drift && regions > 1) {
+#pragma omp for schedule(dynamic, 1)
+            for (int r = 0; r < regions; ++r) {
+                const Region R{region_begin(r), region_begin(r + 1), nb, L};
+                for (int b = R.S; b < R.E; ++b)
+                    if (!R.d_ok(b))
+                        do_d(b);
+            }
+        }
 #pragma omp for schedule(dynamic, 1) reduction(|| : hot)
         for (int r = 0; r < regions; ++r) {
             const Region R{region_begin(r), region_begin(r + 1), nb, L};
             for (int kb = R.S; kb < R.E + 2 * L; ++kb) {
-                if (kb < R.E)
+                if (kb < R.E) {
+                    if (drift && R.d_ok(kb))
+                        do_d(kb);
                     do_k(kb, wm);
+                }
                 const int b1 = kb - L, b2 = kb - 2 * L;
                 if (b1 >= R.S && b1 < R.E) {
                     if (R.m_ok(b1))

@@ -40,6 +40,7 @@
 // grow only when more pairs break in one step than ever before).
 #pragma once
 
+#include "core/boundary.hpp"
 #include "core/criteria.hpp"
 #include "core/geometry.hpp"
 #include "core/model.hpp"
@@ -78,11 +79,20 @@ public:
     /// criterion it also finds whether an element reaches the bound used by criteria().
     void tensors_forces(const Model& model, const FractureRule& rule, ElementStore& el,
                         const PairStore& pr);
+    /// The first half kick and drift of a step with the imposed positions, for sweep().
+    struct Drift {
+        double mass_damping = 0;
+        const Constraints* constraints = nullptr;
+        double time = 0; ///< of the imposed positions
+    };
     /// kinematics, mean_stress, pair_update and tensors_forces fused in one sweep over blocks
-    /// of elements (fast_path.cpp); the same results as the four calls. With kick_damping ≥ 0,
-    /// each block then gets half_kick(el, dt, kick_damping) as soon as its forces are done.
+    /// of elements (fast_path.cpp); the same results as the four calls. With a drift, each
+    /// block first gets kick_drift(el, dt, drift->mass_damping) and drift->constraints'
+    /// impose_positions (the same results as before the sweep); with kick_damping ≥ 0, each
+    /// block then gets half_kick(el, dt, kick_damping) as soon as its forces are done.
     void sweep(const Box& box, const Model& model, double dt, const FractureRule& rule,
-               ElementStore& el, PairStore& pr, double kick_damping = -1.0);
+               ElementStore& el, PairStore& pr, double kick_damping = -1.0,
+               const Drift* drift = nullptr);
     /// Criteria of every bonded pair that may break; appends the pairs with f ≥ 1 to `out` in
     /// pair order (phase criteria). Call after tensors_forces.
     void criteria(const FractureRule& rule, const ElementStore& el, const PairStore& pr,

@@ -104,7 +104,7 @@ void Simulation::compute_forces() {
     compute_forces(false);
 }
 
-bool Simulation::compute_forces(bool then_kick) {
+bool Simulation::compute_forces(bool then_kick, const FastPath::Drift* drift) {
     breaks_.clear();
     bool kicked = false;
     if (path_ == StepPath::reference) {
@@ -125,7 +125,8 @@ bool Simulation::compute_forces(bool then_kick) {
         timers_.start(Phase::fused);
         // The second half kick of a step, block by block right after the block's forces (the
         // forces are final there: criteria and breaks change no force of this step).
-        fast_.sweep(lattice_.box, model_, dt_, fracture_, el, pr, then_kick ? mass_damping : -1.0);
+        fast_.sweep(lattice_.box, model_, dt_, fracture_, el, pr, then_kick ? mass_damping : -1.0,
+                    drift);
         kicked = then_kick;
         timers_.start(Phase::criteria);
         fast_.criteria(fracture_, el, pr, breaks_);
@@ -157,16 +158,24 @@ void Simulation::initialize() {
 }
 
 void Simulation::step() {
-    timers_.start(Phase::kick_drift);
-    if (path_ == StepPath::reference) {
-        half_kick(el, dt_, mass_damping);
-        drift(el, dt_);
-    } else {
-        fast_.kick_drift(el, dt_, mass_damping);
-    }
     time_ = static_cast<double>(steps_ + 1) * dt_;
-    constraints_.impose_positions(time_, el);
-    const bool kicked = compute_forces(true);
+    bool kicked = false;
+    if (path_ == StepPath::fast && fused_) {
+        // The first half kick, the drift and the imposed positions block by block in the sweep,
+        // just ahead of the blocks' kinematics (timed under Phase::fused).
+        const FastPath::Drift d{mass_damping, &constraints_, time_};
+        kicked = compute_forces(true, &d);
+    } else {
+        timers_.start(Phase::kick_drift);
+        if (path_ == StepPath::reference) {
+            half_kick(el, dt_, mass_damping);
+            drift(el, dt_);
+        } else {
+            fast_.kick_drift(el, dt_, mass_damping);
+        }
+        constraints_.impose_positions(time_, el);
+        kicked = compute_forces(true);
+    }
     timers_.start(Phase::kick_bc);
     if (path_ == StepPath::reference)
         half_kick(el, dt_, mass_damping);

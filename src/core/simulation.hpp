@@ -135,8 +135,9 @@ public:
 
 private:
     /// compute_forces; with then_kick, the fused fast path also does the step's second half kick
-    /// (returns whether it did).
-    bool compute_forces(bool then_kick);
+    /// (returns whether it did); with a drift, it also does the step's first half kick, drift
+    /// and imposed positions (FastPath::sweep; the fused fast path only).
+    bool compute_forces(bool then_kick, const FastPath::Drift* drift = nullptr);
     Lattice lattice_;
     Model model_;
     Constraints constraints_;
