@@ -50,20 +50,19 @@ void Constraints::add(const BoundaryCondition& bc, const std::vector<int>& membe
                      [&](int a, int b) { return element_[a] < element_[b]; });
 }
 
+namespace {
+
+/// The position and velocity arrays of each Component.
+constexpr std::vector<double> ElementStore::*position_of[3] = {&ElementStore::x, &ElementStore::y,
+                                                               &ElementStore::theta};
+constexpr std::vector<double> ElementStore::*velocity_of[3] = {&ElementStore::vx, &ElementStore::vy,
+                                                               &ElementStore::omega};
+
+} // namespace
+
 void Constraints::impose_position(std::size_t c, double t, ElementStore& el) const {
-    const int e = element_[c];
     const double value = reference_[c] + motion_[c].displacement(t);
-    switch (component_[c]) {
-    case Component::x:
-        el.x[e] = value;
-        break;
-    case Component::y:
-        el.y[e] = value;
-        break;
-    case Component::theta:
-        el.theta[e] = value;
-        break;
-    }
+    (el.*position_of[static_cast<int>(component_[c])])[element_[c]] = value;
 }
 
 void Constraints::impose_positions(double t, ElementStore& el) const {
@@ -79,21 +78,8 @@ void Constraints::impose_positions(double t, ElementStore& el, int e0, int e1) c
 }
 
 void Constraints::impose_velocities(double t, ElementStore& el) const {
-    for (std::size_t c = 0; c < element_.size(); ++c) {
-        const int e = element_[c];
-        const double value = motion_[c].speed(t);
-        switch (component_[c]) {
-        case Component::x:
-            el.vx[e] = value;
-            break;
-        case Component::y:
-            el.vy[e] = value;
-            break;
-        case Component::theta:
-            el.omega[e] = value;
-            break;
-        }
-    }
+    for (std::size_t c = 0; c < element_.size(); ++c)
+        (el.*velocity_of[static_cast<int>(component_[c])])[element_[c]] = motion_[c].speed(t);
 }
 
 } // namespace mcafrac

@@ -375,38 +375,48 @@ MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& 
         return;
     }
     const LawConstants l = g.law[seg.material];
-    const long e0 = seg.e0;
-    const double* __restrict th = g.th + e0;
-    double* __restrict th_old = g.th_old + e0;
-    double* __restrict vol = g.vol + e0;
-    double unused[block_elements]; // Δϑ when it is not recorded (a segment is in one block)
-    double* __restrict dvol = g.dvol ? g.dvol + e0 : unused;
-    double* __restrict a = g.a + e0;
-    double* __restrict occ = g.occ + e0;
-    const double* __restrict wx[6];
-    const std::int64_t* __restrict cnt[6];
-    bool use[6];
     const int block = seg.e0 / block_elements;
-    for (int s = 0; s < 6; ++s) {
-        // Unused slots read slot 0's pairs (valid memory) and add nothing.
-        const int k = s < seg.deg ? s : 0;
-        const PairWork wk = wm.at(block + seg.wblock[k]);
-        wx[s] = wk.wx + seg.wlocal[k];
-        cnt[s] = wk.counts + seg.wlocal[k];
-        use[s] = s < seg.deg;
-    }
-#pragma omp simd
-    for (int t = 0; t < seg.len; ++t) {
-        double sum = 0.0, o = 0.0;
-#pragma GCC unroll 6
+    double unused[block_elements]; // Δϑ when it is not recorded (a segment is in one block)
+    // Sub-ranges [t0, t1) of the run in which no slot's pairs change block (slot k's move to
+    // the next block at element wcross[k]).
+    for (int t0 = 0, t1 = 0; t0 < seg.len; t0 = t1) {
+        t1 = seg.len;
+        for (int k = 0; k < seg.deg; ++k)
+            if (seg.wcross[k] > t0)
+                t1 = std::min(t1, seg.wcross[k]);
+        const long e0 = seg.e0 + t0;
+        const double* __restrict th = g.th + e0;
+        double* __restrict th_old = g.th_old + e0;
+        double* __restrict vol = g.vol + e0;
+        double* __restrict dvol = g.dvol ? g.dvol + e0 : unused;
+        double* __restrict a = g.a + e0;
+        double* __restrict occ = g.occ + e0;
+        const double* __restrict wx[6];
+        const std::int64_t* __restrict cnt[6];
+        bool use[6];
         for (int s = 0; s < 6; ++s) {
-            const bool on = use[s] & (cnt[s][t] != 0);
-            sum += on ? wx[s][t] * l.inv_two_g : 0.0;
-            o += on ? w : 0.0;
+            // Unused slots read slot 0's pairs (valid memory) and add nothing.
+            const int k = s < seg.deg ? s : 0;
+            const bool next = t0 >= seg.wcross[k];
+            const PairWork wk = wm.at(block + seg.wblock[k] + (next ? 1 : 0));
+            const int at = next ? seg.wlocal2[k] + (t0 - seg.wcross[k]) : seg.wlocal[k] + t0;
+            wx[s] = wk.wx + at;
+            cnt[s] = wk.counts + at;
+            use[s] = s < seg.deg;
         }
-        ops::predictor_element(sum, o, l, vol[t], dvol[t], a[t]);
-        occ[t] = o;
-        th_old[t] = th[t];
+#pragma omp simd
+        for (int t = 0; t < t1 - t0; ++t) {
+            double sum = 0.0, o = 0.0;
+#pragma GCC unroll 6
+            for (int s = 0; s < 6; ++s) {
+                const bool on = use[s] & (cnt[s][t] != 0);
+                sum += on ? wx[s][t] * l.inv_two_g : 0.0;
+                o += on ? w : 0.0;
+            }
+            ops::predictor_element(sum, o, l, vol[t], dvol[t], a[t]);
+            occ[t] = o;
+            th_old[t] = th[t];
+        }
     }
 }
 
@@ -496,9 +506,13 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
     // in ascending pair order (slot order).
     const double zz_factor = g.law[seg.material].zz_factor;
     const int block = seg.e0 / block_elements;
-    PairWork wk[6];
-    for (int k = 0; k < seg.deg; ++k)
+    // Slot k's pairs have their work values in block + wblock[k] up to element wcross[k], in
+    // the next block from there.
+    PairWork wk[6], wk2[6];
+    for (int k = 0; k < seg.deg; ++k) {
         wk[k] = wm.at(block + seg.wblock[k]);
+        wk2[k] = seg.wcross[k] < seg.len ? wm.at(block + seg.wblock[k] + 1) : wk[k];
+    }
     constexpr int B = 256;
     double axx[B], ayy[B], axy[B], afx[B], afy[B], atq[B];
     for (int b = 0; b < seg.len; b += B) {
@@ -506,11 +520,22 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
         for (int t = 0; t < nb; ++t)
             axx[t] = ayy[t] = axy[t] = afx[t] = afy[t] = atq[t] = 0.0;
         for (int k = 0; k < seg.deg; ++k) {
-            const long p = seg.base[k] + b, s = seg.wlocal[k] + b;
-            if ((seg.side >> k) & 1u)
-                face_slot<true>(g, p, wk[k], s, nb, axx, ayy, axy, afx, afy, atq);
-            else
-                face_slot<false>(g, p, wk[k], s, nb, axx, ayy, axy, afx, afy, atq);
+            const int c = std::clamp(seg.wcross[k] - b, 0, nb);
+            for (int part = 0; part < 2; ++part) {
+                const int t0 = part ? c : 0, t1 = part ? nb : c;
+                if (t0 >= t1)
+                    continue;
+                const long p = seg.base[k] + b + t0;
+                const long s =
+                    part ? seg.wlocal2[k] + (b + t0 - seg.wcross[k]) : seg.wlocal[k] + b + t0;
+                const PairWork& pw = part ? wk2[k] : wk[k];
+                if ((seg.side >> k) & 1u)
+                    face_slot<true>(g, p, pw, s, t1 - t0, axx + t0, ayy + t0, axy + t0, afx + t0,
+                                    afy + t0, atq + t0);
+                else
+                    face_slot<false>(g, p, pw, s, t1 - t0, axx + t0, ayy + t0, axy + t0, afx + t0,
+                                     afy + t0, atq + t0);
+            }
         }
         const long e0 = seg.e0 + b;
         double* __restrict sxx = g.sxx + e0;
@@ -773,24 +798,38 @@ void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
     run_elements_ = 0;
     auto degree = [&](int e) { return adj_begin_[e + 1] - adj_begin_[e]; };
     auto pair_block = [&](std::uint32_t code) { return pr.j[code >> 1] / block_elements; };
-    auto continues = [&](int e) { // element e continues the run of e − 1
+    // Element e continues the run of e − 1 (whose slots in `crossed` have moved to the next
+    // block of work arrays already; updated when e continues).
+    auto continues = [&](int e, bool* crossed) {
         const int deg = degree(e);
         if (e % block_elements == 0 || deg != degree(e - 1) || el.material[e] != el.material[e - 1])
             return false;
+        bool next[6];
         for (int s = 0; s < deg; ++s) {
-            // The next pair, and the next work entry of the same block.
+            // The next pair, and the next work entry of the same block or, once per run, the
+            // first one in the next block.
             const std::uint32_t code = adj_[adj_begin_[e] + s], prev = adj_[adj_begin_[e - 1] + s];
-            if (code != prev + 2u || pair_block(code) != pair_block(prev) ||
-                pair_local_[code >> 1] != pair_local_[prev >> 1] + 1)
+            next[s] = crossed[s];
+            if (code != prev + 2u)
                 return false;
+            if (pair_block(code) == pair_block(prev)) {
+                if (pair_local_[code >> 1] != pair_local_[prev >> 1] + 1)
+                    return false;
+            } else if (crossed[s] || pair_block(code) != pair_block(prev) + 1) {
+                return false;
+            } else {
+                next[s] = true;
+            }
         }
+        std::copy(next, next + deg, crossed);
         return true;
     };
     for (int e = 0; e < n;) {
         const int deg = degree(e);
         int f = e + 1;
+        bool crossed[6] = {};
         if (deg >= 1 && deg <= 6)
-            while (f < n && continues(f))
+            while (f < n && continues(f, crossed))
                 ++f;
         const int len = f - e;
         if (deg >= 1 && deg <= 6 && len >= shortest) {
@@ -805,6 +844,15 @@ void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
                 s.side = static_cast<std::uint8_t>(s.side | ((code & 1u) << k));
                 s.wblock[k] = pair_block(code) - e / block_elements;
                 s.wlocal[k] = pair_local_[code >> 1];
+                s.wcross[k] = len;
+                for (int t = 1; t < len; ++t) {
+                    const std::uint32_t c = adj_[adj_begin_[e + t] + k];
+                    if (pair_block(c) != pair_block(code)) {
+                        s.wcross[k] = t;
+                        s.wlocal2[k] = pair_local_[c >> 1];
+                        break;
+                    }
+                }
             }
             element_segments_.push_back(s);
             run_elements_ += static_cast<std::size_t>(len);
@@ -924,21 +972,17 @@ FastPath::KinArgs FastPath::kin_args(const Box& box, const Model& model, Element
 
 FastPath::UpdateArgs FastPath::update_args(const Model& model, double dt, const ElementStore& el,
                                            PairStore& pr) {
+    // σ_v and τ_v go to the pair store too only when recorded.
     const bool record = record_work_ && pr.sigma_v.size() == m_ && pr.tau_v.size() == m_;
-    return {pr.i.data(),
-            pr.j.data(),
-            el.a.data(),
-            pr.eta.data(),
-            pr.sigma.data(),
-            pr.tau.data(),
-            pr.qi.data(),
-            record ? pr.sigma_v.data() : nullptr,
-            record ? pr.tau_v.data() : nullptr,
-            pair_class_.data(),
-            class_constants_.data(),
-            1.0 / (dt * model.d),
-            model.friction,
-            indexed_pairs_.data()};
+    UpdateArgs u{};
+    u.pi = pr.i.data(), u.pj = pr.j.data(), u.a = el.a.data(), u.eta = pr.eta.data();
+    u.sigma = pr.sigma.data(), u.tau = pr.tau.data(), u.qi = pr.qi.data();
+    u.sv_out = record ? pr.sigma_v.data() : nullptr;
+    u.tv_out = record ? pr.tau_v.data() : nullptr;
+    u.cls = pair_class_.data(), u.table = class_constants_.data();
+    u.visc_scale = 1.0 / (dt * model.d), u.friction = model.friction;
+    u.indexed = indexed_pairs_.data();
+    return u;
 }
 
 FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRule* rule,

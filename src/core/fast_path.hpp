@@ -153,15 +153,16 @@ public:
     };
     /// A range of elements: a run (slot k of element e0 + t is pair base[k] + t, e is j in it
     /// when bit k of `side` is set, slots k ≥ deg unused; the pair's work values are at index
-    /// wlocal[k] + t of the work arrays of block e0/block + wblock[k]) or indexed (CSR
-    /// adjacency). When mass_uniform, all its elements have 1/m = inv_mass, 1/J = inv_inertia.
+    /// wlocal[k] + t of the work arrays of block e0/block + wblock[k] for t < wcross[k], at
+    /// wlocal2[k] + t − wcross[k] of the next block's from there) or indexed (CSR adjacency). When
+    /// mass_uniform, all its elements have 1/m = inv_mass, 1/J = inv_inertia.
     struct ElementSegment {
         int e0 = 0, len = 0;
         int deg = -1; ///< −1: indexed
         int material = 0;
         std::uint8_t side = 0;
         int base[6] = {};
-        int wblock[6] = {}, wlocal[6] = {};
+        int wblock[6] = {}, wlocal[6] = {}, wcross[6] = {}, wlocal2[6] = {};
         bool mass_uniform = false;
         double inv_mass = 0, inv_inertia = 0;
     };
