@@ -154,9 +154,16 @@ void Sla::linear_solve() {
     // The unknowns: the free DOFs, or with a zone the T DOFs of the condensed problem.
     const FreeDofs& space = cond_ ? tdofs_ : free_;
     const std::int64_t nf = space.size();
-    std::vector<double> ku(ndof, 0.0);
+    // Full-length work vectors: allocated once (with a zone, only their T region is used).
+    if (u1_.size() != ndof) {
+        u1_ = driven_unit();
+        ku_.assign(ndof, 0.0);
+        kv_.assign(ndof, 0.0);
+        uu_.assign(ndof, 0.0);
+    }
+    const std::vector<double>& u1 = u1_;
+    std::vector<double>& ku = ku_;
     std::vector<double> b(nf), x, r(nf), dx;
-    const std::vector<double> u1 = driven_unit();
     if (!cond_) {
         model_.apply(u1, ku);
         for (std::int64_t k = 0; k < nf; ++k)
@@ -176,7 +183,8 @@ void Sla::linear_solve() {
     // perturbation.
     // With a zone: S' v = S v + (K_TT(current) − K_TT(initial)) v, the current part matrix-free
     // on the T region (v is zero outside T).
-    std::vector<double> uu(ndof, 0.0), kv(ndof, 0.0), dv;
+    std::vector<double>&uu = uu_, &kv = kv_;
+    std::vector<double> dv;
     auto op = [&](const std::vector<double>& v, std::vector<double>& out) {
         out.resize(nf);
         if (!cond_) {

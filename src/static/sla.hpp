@@ -129,6 +129,7 @@ private:
     std::vector<double> b0_t_;   ///< initial T part of the right-hand side
     std::vector<double> zero_u_; ///< all-zero DOF vector, written and reset on T only
     LinearState work_;
+    std::vector<double> u1_, ku_, kv_, uu_; ///< work vectors of linear_solve (per DOF)
 };
 
 } // namespace mcafrac::qs
