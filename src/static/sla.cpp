@@ -107,12 +107,8 @@ void Sla::refactorize() {
         solver_.factorize(assemble(model_, free_, reg_));
     } else {
         // S' = (S − K_TT(initial faces)) + K_TT(current faces).
-        const std::int64_t nf = free_.size();
-        std::vector<std::int64_t> tmap(nf);
-        for (std::int64_t k = 0; k < nf; ++k)
-            tmap[k] = tdofs_.index[free_.global[k]];
-        const SparseUpper kt = restrict_upper(assemble(model_, free_, reg_), tmap, tdofs_.size());
-        solver_.factorize(add_upper(d0_, 1.0, kt, 1.0));
+        // K_TT(now) assembled on the T DOFs directly (the same entries as the T block of K_ff).
+        solver_.factorize(add_upper(d0_, 1.0, assemble(model_, tdofs_, reg_), 1.0));
     }
     update_seconds_at_factor_ = solver_.stats().update_s;
 }

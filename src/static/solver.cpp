@@ -90,7 +90,11 @@ double regularization(const StaticModel& m, const FreeDofs& f, std::int64_t k, d
 
 SparseUpper assemble(const StaticModel& m, const FreeDofs& f, double reg) {
     const std::size_t n = m.elements();
-    const auto two_hop = m.coupling();
+    // Two-hop neighbourhoods of the elements with a DOF in f only (f may be a subset).
+    std::vector<std::uint8_t> has(n, 0);
+    for (const int g : f.global)
+        has[std::size_t(g / 3)] = 1;
+    const auto two_hop = m.coupling(&has);
     SparseUpper a;
     a.n = f.size();
     a.col_ptr.assign(a.n + 1, 0);

@@ -296,18 +296,22 @@ int StaticModel::element_terms(std::size_t k, RankOne out[1]) const {
     return 1;
 }
 
-std::vector<std::vector<int>> StaticModel::coupling() const {
-    std::vector<std::vector<int>> nb(n_);
-    for (std::size_t e = 0; e < n_; ++e) {
-        nb[e].push_back(int(e));
+std::vector<std::vector<int>> StaticModel::coupling(const std::vector<std::uint8_t>* only) const {
+    auto neighbours = [&](std::size_t e) {
+        std::vector<int> nb{int(e)};
         for (const int* it = incident_begin(e); it != incident_end(e); ++it)
-            nb[e].push_back(i_[*it] == int(e) ? j_[*it] : i_[*it]);
-    }
+            nb.push_back(i_[*it] == int(e) ? j_[*it] : i_[*it]);
+        return nb;
+    };
     std::vector<std::vector<int>> out(n_);
     for (std::size_t e = 0; e < n_; ++e) {
+        if (only && !(*only)[e])
+            continue;
         auto& c = out[e];
-        for (const int k : nb[e])
-            c.insert(c.end(), nb[k].begin(), nb[k].end());
+        for (const int k : neighbours(e)) {
+            const auto nk = neighbours(std::size_t(k));
+            c.insert(c.end(), nk.begin(), nk.end());
+        }
         std::sort(c.begin(), c.end());
         c.erase(std::unique(c.begin(), c.end()), c.end());
     }

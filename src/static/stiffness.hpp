@@ -123,7 +123,8 @@ public:
     const int* incident_end(std::size_t k) const { return adj_.data() + adj_ptr_[k + 1]; }
     /// Elements coupled with element e in K (itself, neighbours, neighbours of neighbours),
     /// sorted.
-    std::vector<std::vector<int>> coupling() const;
+    /// With `only`, just for the flagged elements (the others are left empty).
+    std::vector<std::vector<int>> coupling(const std::vector<std::uint8_t>* only = nullptr) const;
 
     const Model& model() const { return model_; }
     int material(std::size_t e) const { return material_[e]; }
