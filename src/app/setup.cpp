@@ -52,8 +52,10 @@ double estimated_elements(const Config& cfg) {
 
 double estimated_memory(const Config& cfg) {
     const bool qs = cfg.run.solver == "quasi_static";
-    return estimated_elements(cfg) *
-           (qs ? quasi_static_bytes_per_element_estimate : bytes_per_element_estimate);
+    const double per_element = !qs                     ? bytes_per_element_estimate
+                               : cfg.run.zone == "all" ? quasi_static_bytes_per_element_estimate
+                                                       : condensed_bytes_per_element_estimate;
+    return estimated_elements(cfg) * per_element;
 }
 
 double available_memory() {

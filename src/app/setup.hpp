@@ -69,7 +69,8 @@ Experiment build_experiment(const Config& cfg, bool force = false);
 /// Elements the sample will hold (from the body areas; within a few rows of the exact count).
 double estimated_elements(const Config& cfg);
 /// Memory a run of `cfg` needs (bytes): estimated_elements × the estimate per element of its
-/// solver (bytes_per_element_estimate or quasi_static_bytes_per_element_estimate).
+/// solver (bytes_per_element_estimate, condensed_bytes_per_element_estimate or, with
+/// run.zone = "all", quasi_static_bytes_per_element_estimate).
 double estimated_memory(const Config& cfg);
 /// Upper bound of the memory per element of an explicit run, stores, pairs, lattice and
 /// construction temporaries included (bytes). mcafrac-bench measures the steady value
@@ -79,6 +80,10 @@ inline constexpr double bytes_per_element_estimate = 1536.0;
 /// like log N: measured peaks 15 kB (d = 1 mm), 17.7 kB (0.5 mm) and 20 kB per element
 /// (0.25 mm, still rising when stopped) on the paper's sample (docs/quasi_static.md §7).
 inline constexpr double quasi_static_bytes_per_element_estimate = 24576.0;
+/// The same with the condensation onto the breaking zone (run.zone = "auto", the default): one
+/// supernodal factor, no updatable copy of it; measured peaks 15.5 kB (0.5 mm) and 14.5 kB per
+/// element (0.25 mm).
+inline constexpr double condensed_bytes_per_element_estimate = 16384.0;
 /// Memory available to this process (MemAvailable of /proc/meminfo, bytes); 0 if unknown.
 double available_memory();
 

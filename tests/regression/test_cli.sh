@@ -195,8 +195,9 @@ memory)
     expect_stderr "geometry.element_size"
     expect_stderr "GiB"
     expect_absent "$WORK/out"
-    # The quasi-static solver's factor needs about 16× the explicit memory per element: at
-    # d = 5e-5 m (about 6e6 elements) the explicit estimate is 9 GiB, the quasi-static 140 GiB.
+    # The quasi-static solver's factor needs about 11× the explicit memory per element (16× with
+    # run.zone = "all"): at d = 5e-5 m (about 6e6 elements) the explicit estimate is 9 GiB, the
+    # quasi-static 94 GiB.
     expect_exit 2 "$MCAFRAC" run "$EXAMPLE" --set run.solver=quasi_static --set geometry.element_size=5e-5 -q -o "$WORK/out"
     expect_stderr "quasi_static solver"
     expect_absent "$WORK/out"
