@@ -78,6 +78,16 @@ std::vector<std::uint8_t> breaking_zone(const Simulation& sim, const Experiment&
 
 } // namespace
 
+qs::SlaOptions sla_options(const Experiment& ex) {
+    const Lattice& lat = ex.sim->lattice();
+    qs::SlaOptions o;
+    o.driven = ex.driven;
+    o.driven_elements = lat.groups.at(ex.driven_group);
+    o.support_elements = lat.groups.at(ex.support_group);
+    o.rule = ex.sim->fracture();
+    return o;
+}
+
 int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     const auto wall0 = std::chrono::steady_clock::now();
     Experiment ex;
@@ -86,12 +96,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     const fs::path dir(opt.out_dir);
     std::fprintf(stderr, ", quasi-static solver\n");
 
-    const Lattice& lat = sim.lattice();
-    qs::SlaOptions so;
-    so.driven = ex.driven;
-    so.driven_elements = lat.groups.at(ex.driven_group);
-    so.support_elements = lat.groups.at(ex.support_group);
-    so.rule = sim.fracture();
+    qs::SlaOptions so = sla_options(ex);
     // The breaking zone (docs/quasi_static.md §4.2), grown in place when a pair outside it would
     // break, so that the result is the uncondensed one.
     bool any_interface = false;

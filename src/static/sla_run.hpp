@@ -3,9 +3,15 @@
 #pragma once
 
 #include "app/run.hpp"
+#include "app/setup.hpp"
 #include "io/config.hpp"
+#include "static/sla.hpp"
 
 namespace mcafrac {
+
+/// The options of the experiment's quasi-static solve: driven row and component, support row,
+/// fracture rule (the rest at their defaults; no zone).
+qs::SlaOptions sla_options(const Experiment& ex);
 
 /// Runs `cfg` with the quasi-static solver. Exit code and exceptions as run_experiment.
 int run_quasi_static(const Config& cfg, const RunOptions& opt);

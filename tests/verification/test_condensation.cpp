@@ -3,6 +3,7 @@
 // complement, no approximation); and a zone that is too small is detected, not silently used.
 #include "app/setup.hpp"
 #include "static/sla.hpp"
+#include "static/sla_run.hpp"
 
 #include <gtest/gtest.h>
 
@@ -26,12 +27,7 @@ Config small_punch(const std::string& mode, double e) {
 }
 
 qs::SlaOptions options(const Experiment& ex) {
-    const Lattice& lat = ex.sim->lattice();
-    qs::SlaOptions o;
-    o.driven = ex.driven;
-    o.driven_elements = lat.groups.at(ex.driven_group);
-    o.support_elements = lat.groups.at(ex.support_group);
-    o.rule = ex.sim->fracture();
+    qs::SlaOptions o = sla_options(ex);
     // The sample is mirror-symmetric, so pairs tie; both solvers refine to 1e-8, which sets the
     // noise of the failure indices, so that ties are grouped at 1e-6 here (not at the default
     // 1e-12), for the two solvers to break tied pairs in the same steps.

@@ -2,6 +2,7 @@
 // (docs/quasi_static.md §6): the elastic stiffness and the force at the first break.
 #include "app/setup.hpp"
 #include "static/sla.hpp"
+#include "static/sla_run.hpp"
 
 #include <gtest/gtest.h>
 
@@ -72,13 +73,7 @@ struct Static {
 
 Static run_static(const Config& cfg) {
     Experiment ex = build_experiment(cfg);
-    const Lattice& lat = ex.sim->lattice();
-    qs::SlaOptions o;
-    o.driven = ex.driven;
-    o.driven_elements = lat.groups.at(ex.driven_group);
-    o.support_elements = lat.groups.at(ex.support_group);
-    o.rule = ex.sim->fracture();
-    qs::Sla sla(*ex.sim, o);
+    qs::Sla sla(*ex.sim, sla_options(ex));
     sla.solve();
     std::vector<std::size_t> crit;
     const double f = sla.critical(crit);
