@@ -16,9 +16,11 @@ namespace mcafrac::qs {
 
 namespace {
 
-/// One BLAS thread while in scope. The supernodal triangular solves call BLAS-2 on small blocks,
-/// where a threaded BLAS (OpenBLAS built with OpenMP follows omp_get_max_threads()) only adds
-/// synchronisation, and much of it under load; the factorisations keep every thread.
+/// One BLAS thread while in scope (OpenBLAS built with OpenMP follows omp_get_max_threads()).
+/// The supernodal solves call BLAS-2 on small blocks, where threads only add synchronisation;
+/// and a threaded factorisation is 20× slower as soon as another process shares the cores
+/// (measured: 3.5 Gflop in 0.75 s on one thread, 15.4 s on two beside one busy process), which is
+/// the normal case of a study running two runs at once. Every CHOLMOD call uses one thread.
 class SingleBlasThread {
 public:
 #ifdef _OPENMP
@@ -274,8 +276,12 @@ void CholmodSolver::factorize(const SparseUpper& a) {
     if (impl_->L)
         cholmod_l_free_factor(&impl_->L, &c);
     impl_->L = cholmod_l_copy_factor(impl_->symbolic, &c);
-    if (!cholmod_l_factorize(&A, impl_->L, &c) || c.status != CHOLMOD_OK)
-        throw std::runtime_error("CHOLMOD factorisation failed (matrix not positive definite?)");
+    {
+        const SingleBlasThread one;
+        if (!cholmod_l_factorize(&A, impl_->L, &c) || c.status != CHOLMOD_OK)
+            throw std::runtime_error(
+                "CHOLMOD factorisation failed (matrix not positive definite?)");
+    }
     stats_.flops = c.fl;
     stats_.nnz_factor = c.lnz;
     if (opt_.updatable)
@@ -460,8 +466,12 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
             throw std::logic_error("qs::Condensation: CHOLMOD did not keep the given order");
     analyze_s_ = seconds_since(t0);
     t0 = std::chrono::steady_clock::now();
-    if (!cholmod_l_factorize(&A, im.L, &c) || c.status != CHOLMOD_OK)
-        throw std::runtime_error("CHOLMOD factorisation failed (matrix not positive definite?)");
+    {
+        const SingleBlasThread one;
+        if (!cholmod_l_factorize(&A, im.L, &c) || c.status != CHOLMOD_OK)
+            throw std::runtime_error(
+                "CHOLMOD factorisation failed (matrix not positive definite?)");
+    }
     flops_ = c.fl;
     nnz_ = c.lnz;
     // z = L⁻¹ P b.
