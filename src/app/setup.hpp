@@ -81,7 +81,7 @@ inline constexpr double bytes_per_element_estimate = 1536.0;
 /// (0.25 mm, still rising when stopped) on the paper's sample (docs/quasi_static.md §7).
 inline constexpr double quasi_static_bytes_per_element_estimate = 24576.0;
 /// The same with the condensation onto the breaking zone (run.zone = "auto", the default): one
-/// supernodal factor, no updatable copy of it; measured peaks 15.5 kB (0.5 mm) and 14.5 kB per
+/// supernodal factor, no updatable copy of it; measured 15.5 kB (0.5 mm, peak RSS) and 13 kB per
 /// element (0.25 mm).
 inline constexpr double condensed_bytes_per_element_estimate = 16384.0;
 /// Memory available to this process (MemAvailable of /proc/meminfo, bytes); 0 if unknown.
