@@ -159,7 +159,7 @@ void Sla::linear_solve() {
     }
     const std::vector<double>& u1 = u1_;
     std::vector<double>& ku = ku_;
-    std::vector<double> b(nf), x, r(nf), dx;
+    std::vector<double> b(nf), x, r(nf);
     if (!cond_) {
         model_.apply(u1, ku);
         for (std::int64_t k = 0; k < nf; ++k)
@@ -169,9 +169,6 @@ void Sla::linear_solve() {
         for (std::int64_t k = 0; k < nf; ++k)
             b[k] = cond_->reduced_rhs()[k] + (-ku[tdofs_.global[k]] - b0_t_[k]);
     }
-    double bnorm = 0;
-    for (const double v : b)
-        bnorm = std::max(bnorm, std::abs(v));
     // A v = K_ff v + diag(reg) v with the true operator (Coulomb tractions of sliding faces
     // included), preconditioned by the factor of its symmetric part: restarted GMRES, which is
     // plain iterative refinement when nothing slides (the factor carries only the round-off of
