@@ -132,8 +132,13 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     // break, or an open face outside it that would close, doubles the margin and condenses again
     // at the current state, which is exact (docs/quasi_static.md §4.2).
     auto guarded = [&](auto&& f) {
+        bool resolve = false; // after a growth: solve on the new zone (which may grow it again)
         while (true) {
             try {
+                if (resolve) {
+                    resolve = false;
+                    sla.solve();
+                }
                 return f();
             } catch (const qs::ZoneTooSmall& z) {
                 const int i = sim.pr.i[z.pair], j = sim.pr.j[z.pair];
@@ -146,7 +151,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                 ++zone_growths;
                 sla.set_zone(zone_for(margin));
                 describe_zone();
-                sla.solve();
+                resolve = true;
             }
         }
     };
