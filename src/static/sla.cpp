@@ -1,6 +1,7 @@
 #include "static/sla.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -8,6 +9,25 @@
 #include <tuple>
 
 namespace mcafrac::qs {
+
+namespace {
+
+/// Adds the wall time of its scope to `acc`.
+class ScopeTimer {
+public:
+    explicit ScopeTimer(double& acc) : acc_(acc), t0_(std::chrono::steady_clock::now()) {}
+    ~ScopeTimer() {
+        acc_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    }
+    ScopeTimer(const ScopeTimer&) = delete;
+    ScopeTimer& operator=(const ScopeTimer&) = delete;
+
+private:
+    double& acc_;
+    std::chrono::steady_clock::time_point t0_;
+};
+
+} // namespace
 
 Sla::Sla(const Simulation& sim, SlaOptions opt)
     : opt_(std::move(opt)), model_(sim), free_(model_), solver_(opt_.solver) {
@@ -179,6 +199,8 @@ void Sla::linear_solve() {
     std::vector<double>&uu = uu_, &kv = kv_;
     std::vector<double> dv;
     auto op = [&](const std::vector<double>& v, std::vector<double>& out) {
+        const ScopeTimer timer(times_.op);
+        ++times_.ops;
         out.resize(nf);
         if (!cond_) {
             for (std::int64_t k = 0; k < nf; ++k)
@@ -203,80 +225,94 @@ void Sla::linear_solve() {
             sum += p[k] * q[k];
         return sum;
     };
+    // Generalised conjugate residuals (GCR), right-preconditioned by the factor M of the
+    // symmetric part: directions p_k = M⁻¹ r_k with q_k = A p_k orthonormal, x += (q_kᵀ r) p_k;
+    // in exact arithmetic the GMRES iterates. A = M + F up to the round-off of the factor's
+    // updates, F the Coulomb tractions of the sliding faces, so A p_k = r_k + F p_k costs one
+    // evaluation around the sliding faces instead of a full operator. Convergence is judged on
+    // the true residual b − A x; should the factor's round-off keep it above the tolerance,
+    // the remaining iterations use the full operator (docs/quasi_static.md §3.2).
+    prepare_friction();
     solver_.solve(b, x);
     const double tol = opt_.refinement_tolerance * std::sqrt(dot(b, b));
-    const int m = 30;
-    std::vector<std::vector<double>> V(m + 1, std::vector<double>(nf));
-    std::vector<std::vector<double>> Z(m); // M⁻¹ V_j, kept so that the update needs no solve
-    std::vector<std::vector<double>> H(m + 1, std::vector<double>(m, 0.0));
-    std::vector<double> cs(m), sn(m), g(m + 1), w;
+    std::vector<std::vector<double>> P, Q;
+    std::vector<double> q;
+    bool full_op = false;
+    // q = A p for p = M⁻¹ rhs.
+    auto image = [&](const std::vector<double>& pv, const std::vector<double>& rhs) {
+        if (full_op) {
+            op(pv, q);
+            return;
+        }
+        friction(pv, q);
+        for (std::int64_t k = 0; k < nf; ++k)
+            q[k] += rhs[k];
+    };
+    image(x, b);
+    for (std::int64_t k = 0; k < nf; ++k)
+        r[k] = b[k] - q[k];
+    // Adds direction p (moved in, its image in q); updates x and r.
+    auto add_direction = [&](std::vector<double>&& pv) {
+        const double norm0 = std::sqrt(dot(q, q));
+        for (std::size_t i = 0; i < Q.size(); ++i) {
+            const double h = dot(q, Q[i]);
+            for (std::int64_t k = 0; k < nf; ++k) {
+                q[k] -= h * Q[i][k];
+                pv[k] -= h * P[i][k];
+            }
+        }
+        const double norm = std::sqrt(dot(q, q));
+        if (!(norm > 1e-10 * norm0))
+            return;
+        for (std::int64_t k = 0; k < nf; ++k) {
+            q[k] /= norm;
+            pv[k] /= norm;
+        }
+        const double alpha = dot(q, r);
+        for (std::int64_t k = 0; k < nf; ++k) {
+            x[k] += alpha * pv[k];
+            r[k] -= alpha * q[k];
+        }
+        P.push_back(std::move(pv));
+        Q.push_back(q);
+    };
+    // The true residual; after a failed check the full operator is used from then on.
+    auto confirm = [&] {
+        op(x, q);
+        for (std::int64_t k = 0; k < nf; ++k)
+            r[k] = b[k] - q[k];
+        const bool ok = std::sqrt(dot(r, r)) <= tol;
+        if (!ok && !full_op) {
+            full_op = true;
+            P.clear(); // their images were taken with M, not A
+            Q.clear();
+        }
+        return ok;
+    };
+    bool converged = std::sqrt(dot(r, r)) <= tol && confirm();
     int iterations = 0;
-    bool converged = false;
-    while (iterations < opt_.max_refinement_iterations) {
-        op(x, w);
-        for (std::int64_t k = 0; k < nf; ++k)
-            r[k] = b[k] - w[k];
-        const double beta = std::sqrt(dot(r, r));
-        if (beta <= tol) {
-            converged = true;
-            break;
-        }
-        for (std::int64_t k = 0; k < nf; ++k)
-            V[0][k] = r[k] / beta;
-        std::fill(g.begin(), g.end(), 0.0);
-        g[0] = beta;
-        int j = 0;
-        for (; j < m && iterations < opt_.max_refinement_iterations; ++j, ++iterations) {
-            solver_.solve(V[j], Z[j]);
-            op(Z[j], w);
-            for (int i = 0; i <= j; ++i) {
-                H[i][j] = dot(w, V[i]);
-                for (std::int64_t k = 0; k < nf; ++k)
-                    w[k] -= H[i][j] * V[i][k];
-            }
-            H[j + 1][j] = std::sqrt(dot(w, w));
-            const double h_next = H[j + 1][j];
-            if (h_next > 0)
-                for (std::int64_t k = 0; k < nf; ++k)
-                    V[j + 1][k] = w[k] / H[j + 1][j];
-            for (int i = 0; i < j; ++i) {
-                const double t = cs[i] * H[i][j] + sn[i] * H[i + 1][j];
-                H[i + 1][j] = -sn[i] * H[i][j] + cs[i] * H[i + 1][j];
-                H[i][j] = t;
-            }
-            const double rho = std::hypot(H[j][j], H[j + 1][j]);
-            cs[j] = H[j][j] / rho;
-            sn[j] = H[j + 1][j] / rho;
-            H[j][j] = rho;
-            H[j + 1][j] = 0;
-            g[j + 1] = -sn[j] * g[j];
-            g[j] = cs[j] * g[j];
-            if (std::abs(g[j + 1]) <= tol || h_next == 0) {
-                ++j;
-                ++iterations;
-                break;
-            }
-        }
-        std::vector<double> y(j);
-        for (int i = j - 1; i >= 0; --i) {
-            double t = g[i];
-            for (int l = i + 1; l < j; ++l)
-                t -= H[i][l] * y[l];
-            y[i] = t / H[i][i];
-        }
-        for (int i = 0; i < j; ++i)
-            for (std::int64_t k = 0; k < nf; ++k)
-                x[k] += y[i] * Z[i][k];
+    std::vector<double> z, rhs;
+    while (!converged && iterations < opt_.max_refinement_iterations) {
+        rhs = r;
+        solver_.solve(rhs, z);
+        ++iterations;
+        image(z, rhs);
+        add_direction(std::move(z));
+        z = {};
+        if (std::sqrt(dot(r, r)) <= tol)
+            converged = confirm();
     }
     if (!converged)
         ++unconverged_solves_;
     if (std::getenv("MCAFRAC_QS_DEBUG"))
-        std::fprintf(stderr, "qs: linear solve, %d GMRES iterations%s\n", iterations,
+        std::fprintf(stderr, "qs: linear solve, %d GCR iterations, %zu sliding faces%s%s\n",
+                     iterations, slip_faces_.size(), full_op ? ", full operator" : "",
                      converged ? "" : " (not converged)");
     if (cond_) {
         // The state of the zone only (it depends on u within T); the rest after the active set.
         for (std::int64_t k = 0; k < nf; ++k)
             u_[tdofs_.global[k]] = x[k];
+        const ScopeTimer timer(times_.state);
         model_.evaluate(u_, state_, &state_region_);
         model_.element_tensors(state_, tensors_, &state_region_);
         return;
@@ -285,9 +321,50 @@ void Sla::linear_solve() {
     for (std::int64_t k = 0; k < nf; ++k)
         u[free_.global[k]] = x[k];
     u_ = std::move(u);
+    const ScopeTimer timer(times_.state);
     model_.evaluate(u_, state_);
     model_.element_tensors(state_, tensors_);
     reactions();
+}
+
+void Sla::prepare_friction() {
+    std::vector<int> slip;
+    for (std::size_t p = 0; p < model_.pairs(); ++p)
+        if (model_.face(p) == Face::slip)
+            slip.push_back(int(p));
+    if (slip == slip_faces_ && !slip_region_.core.empty() == !slip.empty())
+        return;
+    slip_faces_ = std::move(slip);
+    std::vector<std::uint8_t> core(model_.elements(), 0);
+    for (const int p : slip_faces_)
+        core[model_.pair_i(p)] = core[model_.pair_j(p)] = 1;
+    slip_region_ = model_.make_region(core);
+    if (friction_work_.sigma.size() != model_.pairs())
+        model_.evaluate(zero_u_.size() == model_.dofs() ? zero_u_ : driven_unit(), friction_work_);
+}
+
+void Sla::friction(const std::vector<double>& v, std::vector<double>& out) {
+    const ScopeTimer timer(times_.friction);
+    const FreeDofs& space = cond_ ? tdofs_ : free_;
+    out.assign(std::size_t(space.size()), 0.0);
+    if (slip_faces_.empty())
+        return;
+    if (zero_u_.size() != model_.dofs())
+        zero_u_.assign(model_.dofs(), 0.0);
+    for (const int e : slip_region_.touched)
+        for (int c = 0; c < 3; ++c) {
+            const std::int64_t k = space.index[3 * e + c];
+            zero_u_[3 * e + c] = k >= 0 ? v[k] : 0.0;
+        }
+    model_.evaluate(zero_u_, friction_work_, &slip_region_);
+    for (const int e : slip_region_.touched)
+        for (int c = 0; c < 3; ++c)
+            zero_u_[3 * e + c] = 0.0;
+    model_.add_friction(friction_work_, slip_faces_, [&](int dof, double value) {
+        const std::int64_t k = space.index[dof];
+        if (k >= 0)
+            out[k] += value;
+    });
 }
 
 void Sla::reactions() {
@@ -309,6 +386,7 @@ void Sla::expand_and_check() {
     cond_->expand(xt, xf);
     for (std::int64_t k = 0; k < free_.size(); ++k)
         u_[free_.global[k]] = xf[k];
+    const ScopeTimer timer(times_.state);
     model_.evaluate(u_, state_);
     model_.element_tensors(state_, tensors_);
     reactions();
@@ -319,6 +397,8 @@ void Sla::expand_and_check() {
 }
 
 int Sla::solve() {
+    if (held_.size() != model_.pairs())
+        held_.assign(model_.pairs(), 0.0f);
     int it = 0;
     active_set_converged_ = false;
     while (it < opt_.max_active_set_iterations) {
@@ -338,16 +418,28 @@ int Sla::solve() {
             else
                 want = std::abs(t) <= model_.model().friction * -s ? Face::stick : Face::slip;
             const int sign = t < 0 ? -1 : 1;
-            // After a few rounds only constraints are released (stick → slip → open), so that
-            // the iteration cannot cycle; what is left violated is counted.
-            if (it > opt_.free_active_set_iterations && int(want) > int(cur)) {
-                ++active_set_violations_;
-                continue;
-            }
             const bool flip =
                 want == Face::slip && cur == Face::slip && sign != model_.slip_sign(p);
-            if (flip && it > opt_.free_active_set_iterations) {
+            const bool tightens = int(want) > int(cur) || flip;
+            // A face the cycle guard held in an earlier solve stays held while its law stresses
+            // have not doubled since (hysteresis): otherwise every later solve would repeat the
+            // same cycle before the guard ends it again.
+            const float size = float(std::abs(s) + std::abs(t));
+            if (tightens && held_[p] > 0.0f) {
+                if (size <= opt_.hold_growth * held_[p]) {
+                    ++active_set_violations_;
+                    continue;
+                }
+                held_[p] = 0.0f;
+                ++hold_releases_;
+            }
+            // After a few rounds only constraints are released (stick → slip → open), so that
+            // the iteration cannot cycle; what is left violated is counted, and the face held.
+            if (it > opt_.free_active_set_iterations && tightens) {
                 ++active_set_violations_;
+                if (held_[p] == 0.0f)
+                    ++holds_;
+                held_[p] = size;
                 continue;
             }
             if (want != cur || flip)
@@ -379,6 +471,7 @@ double Sla::critical(std::vector<std::size_t>& pairs) const {
     pairs.clear();
     if (!opt_.rule.enabled())
         return 0.0;
+    const ScopeTimer timer(times_.criteria);
     std::vector<double> f(model_.pairs(), 0.0);
     double fmax = 0.0;
     for (std::size_t p = 0; p < model_.pairs(); ++p) {

@@ -20,7 +20,10 @@ struct SlaOptions {
     std::vector<int> support_elements; ///< reaction reported as support force
     FractureRule rule;
     double friction = 0.3; ///< μ of closed contacts: stick while |τ| ≤ μ|σ|
-    double tie = 1e-12;    ///< pairs within this relative margin of the critical one break together
+    /// Pairs within this relative margin of the critical one break together. 100 × the
+    /// refinement tolerance: mirror-image pairs of a symmetric sample differ by the solve's
+    /// error, so a tighter margin would group them by round-off.
+    double tie = 1e-6;
     double regularization = 1e-10; ///< diagonal shift of K_ff, relative to the mean bond stiffness
     /// Full refactorisation once the rank-one modifications since the last one have taken as long
     /// as a factorisation (their round-off is then also reset).
@@ -31,6 +34,10 @@ struct SlaOptions {
     int max_active_set_iterations = 50;
     /// Active-set rounds in which faces may also close or stick again (then only release).
     int free_active_set_iterations = 5;
+    /// A face whose tightening change (open → closed, slip → stick, a slip reversal) the cycle
+    /// guard refused stays held in later solves until |σ| + |τ| of its law exceeds this factor
+    /// times its value when it was held (docs/quasi_static.md §3.2).
+    float hold_growth = 2.0f;
     SolverOptions solver;
     /// Elements of the breaking zone (per element; empty = the whole sample): only pairs with
     /// both elements in it may break or change contact state, and the static problem is
@@ -44,6 +51,15 @@ struct SlaOptions {
 struct ZoneTooSmall : std::runtime_error {
     std::size_t pair;
     ZoneTooSmall(std::size_t p, const std::string& what) : std::runtime_error(what), pair(p) {}
+};
+
+/// Wall seconds of the parts of Sla that are not CHOLMOD calls (those are in SolverStats).
+struct SlaTimes {
+    double op = 0;       ///< matrix-free applications of the full operator A (T region + S)
+    long ops = 0;        ///< their number
+    double friction = 0; ///< Coulomb part F v of the operator, around the sliding faces
+    double state = 0;    ///< evaluation of stresses and element tensors from a solution
+    double criteria = 0; ///< failure indices of every bonded pair (critical())
 };
 
 class Sla {
@@ -79,6 +95,7 @@ public:
     const LinearState& state() const { return state_; }
     const std::vector<Stress>& tensors() const { return tensors_; }
     const SolverStats& solver_stats() const { return solver_.stats(); }
+    const SlaTimes& times() const { return times_; }
     /// The condensation (nullptr without a zone).
     const Condensation* condensation() const { return cond_.get(); }
     /// Elements in the zone, DOFs of the condensed problem (0, 0 without a zone).
@@ -91,6 +108,10 @@ public:
     /// Contact faces left with a violated condition by the cycle guard (closing or sticking
     /// again would have been needed), summed over all solves.
     long active_set_violations() const { return active_set_violations_; }
+    /// Faces held by the cycle guard (counted once per hold) and holds released because the
+    /// face's stresses grew by SlaOptions::hold_growth.
+    long holds() const { return holds_; }
+    long hold_releases() const { return hold_releases_; }
 
 private:
     void refactorize();
@@ -103,6 +124,10 @@ private:
     void reactions();
     void change_face(std::size_t p, Face f, bool unbond);
     void linear_solve();
+    /// The sliding faces and their region, for friction().
+    void prepare_friction();
+    /// out = F v: the Coulomb tractions of the sliding faces for v (vectors of the solve's space).
+    void friction(const std::vector<double>& v, std::vector<double>& out);
 
     SlaOptions opt_;
     StaticModel model_;
@@ -118,6 +143,12 @@ private:
     long contact_changes_ = 0;
     long unconverged_solves_ = 0;
     long active_set_violations_ = 0;
+    long holds_ = 0, hold_releases_ = 0;
+    mutable SlaTimes times_;
+    std::vector<int> slip_faces_; ///< the sliding faces of the current linear solve
+    Region slip_region_;          ///< core: their elements
+    LinearState friction_work_;
+    std::vector<float> held_; ///< per pair: |σ| + |τ| when the cycle guard held it, 0 = free
     bool active_set_converged_ = true;
     // Zone (condensed) mode.
     std::vector<std::uint8_t> variable_; ///< per pair: may change state (both elements in zone)

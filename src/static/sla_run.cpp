@@ -258,6 +258,8 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     j["active_set_converged"] = sla.active_set_converged();
     j["unconverged_solves"] = sla.unconverged_solves();
     j["active_set_violations"] = sla.active_set_violations();
+    j["active_set_holds"] = sla.holds();
+    j["active_set_hold_releases"] = sla.hold_releases();
     j["wall_seconds"] = wall;
     j["setup_seconds"] = t_setup;
     j["solver_seconds"] = {{"analyze", st.analyze_s},
@@ -267,6 +269,11 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                            {"factorizations", st.factorizations},
                            {"solves", st.solves},
                            {"rank_one_updates", st.updates}};
+    j["sla_seconds"] = {{"operator", sla.times().op},
+                        {"operator_applications", sla.times().ops},
+                        {"friction", sla.times().friction},
+                        {"state", sla.times().state},
+                        {"criteria", sla.times().criteria}};
     j["factor_nonzeros"] = st.nnz_factor;
     j["cholmod_peak_bytes"] = st.peak_bytes;
     if (const qs::Condensation* c = sla.condensation()) {

@@ -129,7 +129,7 @@ void StaticModel::evaluate(const std::vector<double>& u, LinearState& s, const R
         s.tau[p] = inc.d_tau;
         s.sigma_t[p] = face_[p] == Face::open ? 0.0 : inc.d_sigma;
         s.tau_t[p] = face_[p] == Face::stick  ? inc.d_tau
-                     : face_[p] == Face::slip ? -slip_sign_[p] * model_.friction * inc.d_sigma
+                     : face_[p] == Face::slip ? slip_traction(p, inc.d_sigma)
                                               : 0.0;
     });
 }

@@ -18,6 +18,7 @@
 
 #include "core/criteria.hpp"
 #include "core/simulation.hpp"
+#include "core/step_ops.hpp"
 
 #include <cstdint>
 #include <vector>
@@ -83,6 +84,10 @@ public:
     /// Direction s = ±1 of the friction traction of a sliding face.
     int slip_sign(std::size_t p) const { return slip_sign_[p]; }
     void set_slip_sign(std::size_t p, int s) { slip_sign_[p] = std::int8_t(s < 0 ? -1 : 1); }
+    /// Coulomb traction τ = −s·μ·σ of sliding face p under the law normal stress σ (Pa).
+    double slip_traction(std::size_t p, double sigma) const {
+        return -slip_sign_[p] * model_.friction * sigma;
+    }
     /// Breaks a bonded pair: unbonded, with the face `f`.
     void unbond(std::size_t p, Face f);
 
@@ -96,6 +101,12 @@ public:
     /// region, f must have 3 entries per element; only those of E1 are written, exact on the core.
     void internal_forces(const LinearState& s, std::vector<double>& f,
                          const Region* r = nullptr) const;
+    /// The Coulomb part of apply: for each sliding face of `slip`, the K·u contributions
+    /// (−internal forces) of its friction traction −s·μ·σ (σ from `s`, exact on those faces),
+    /// passed as add(global DOF, value). apply = the symmetric K of pair_terms/element_terms +
+    /// this.
+    template <class Add>
+    void add_friction(const LinearState& s, const std::vector<int>& slip, Add&& add) const;
     /// K·u (= −internal forces), matrix-free. With sliding faces this includes their Coulomb
     /// tractions, which the symmetric K of pair_terms/element_terms leaves out (friction is
     /// not associated: its operator is not symmetric). With a region (and a sized work state
@@ -151,6 +162,22 @@ private:
     std::vector<double> occ_;
     std::vector<int> adj_ptr_, adj_;
 };
+
+template <class Add>
+void StaticModel::add_friction(const LinearState& s, const std::vector<int>& slip,
+                               Add&& add) const {
+    for (const int p : slip) {
+        const double tau = slip_traction(std::size_t(p), s.sigma[p]);
+        const ops::FaceForce ff = ops::face_force(0.0, 0.0, tau, 0.0, nx_[p], ny_[p], model_.S);
+        const int i = i_[p], j = j_[p];
+        add(3 * i, -ff.fx);
+        add(3 * i + 1, -ff.fy);
+        add(3 * i + 2, -qi_[p] * ff.ft);
+        add(3 * j, ff.fx);
+        add(3 * j + 1, ff.fy);
+        add(3 * j + 2, -qj_[p] * ff.ft);
+    }
+}
 
 /// 1/(1 + λ f_free/(2G)) of an element with occupancy o: ops::predictor_element applied to Θ = 1.
 double free_face_factor(double occupancy, const LawConstants& law);

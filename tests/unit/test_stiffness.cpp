@@ -159,6 +159,59 @@ TEST(Stiffness, AssembledSymmetricAndMatchesOperator) {
     EXPECT_LT(err, 1e-12 * ref);
 }
 
+// (b') With friction the operator is the assembled symmetric K plus the Coulomb part, and that
+// part needs the stresses only around the sliding faces (the split the quasi-static GCR uses:
+// A p = M p + F p, docs/quasi_static.md §3.2). Exact up to the round-off of the sums.
+TEST(Stiffness, OperatorIsSymmetricPartPlusLocalFriction) {
+    Experiment ex = small_punch(10.0, "tension", 0.3);
+    unbond_some(*ex.sim);
+    qs::StaticModel model(*ex.sim);
+    std::vector<int> slip;
+    std::vector<std::uint8_t> core(model.elements(), 0);
+    for (std::size_t p = 0; p < model.pairs(); p += 15)
+        if (!model.bonded(p)) {
+            model.set_face(p, qs::Face::slip);
+            model.set_slip_sign(p, slip.size() % 2 ? -1 : 1);
+            slip.push_back(int(p));
+            core[model.pair_i(p)] = core[model.pair_j(p)] = 1;
+        }
+    ASSERT_GT(slip.size(), 4u);
+    qs::FreeDofs f(model);
+    const qs::SparseUpper a = qs::assemble(model, f, 0.0);
+    const auto v = random_field(model.elements(), 1.0, 5);
+    std::vector<double> vf(model.dofs(), 0.0);
+    for (std::int64_t k = 0; k < f.size(); ++k)
+        vf[f.global[k]] = v[f.global[k]];
+    std::vector<double> kv;
+    model.apply(vf, kv);
+    std::vector<double> y(f.size(), 0.0);
+    std::vector<double> x(f.size());
+    for (std::int64_t k = 0; k < f.size(); ++k)
+        x[k] = vf[f.global[k]];
+    qs::multiply_upper(a, x, y);
+    // The friction part from a state evaluated on the region of the sliding faces only.
+    qs::LinearState full, local;
+    model.evaluate(vf, full);
+    model.evaluate(std::vector<double>(model.dofs(), 0.0), local);
+    const qs::Region region = model.make_region(core);
+    model.evaluate(vf, local, &region);
+    std::vector<double> fr(model.dofs(), 0.0);
+    model.add_friction(local, slip, [&](int dof, double value) { fr[dof] += value; });
+    double err = 0, ref = 0, fric = 0;
+    for (std::int64_t k = 0; k < f.size(); ++k) {
+        err = std::max(err, std::abs(y[k] + fr[f.global[k]] - kv[f.global[k]]));
+        ref = std::max(ref, std::abs(kv[f.global[k]]));
+        fric = std::max(fric, std::abs(fr[f.global[k]]));
+    }
+    EXPECT_GT(fric, 1e-6 * ref); // the friction part is there
+    EXPECT_LT(err, 1e-12 * ref);
+    // Without the friction part the symmetric K alone misses it.
+    double miss = 0;
+    for (std::int64_t k = 0; k < f.size(); ++k)
+        miss = std::max(miss, std::abs(y[k] - kv[f.global[k]]));
+    EXPECT_GT(miss, 1e3 * err);
+}
+
 // (c) K_ff is positive definite: Cholesky succeeds without regularisation, and the smallest
 // eigenvalue of a tiny sample is positive.
 TEST(Stiffness, PositiveDefiniteWithPrescribedDofsRemoved) {

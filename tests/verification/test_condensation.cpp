@@ -29,9 +29,7 @@ Config small_punch(const std::string& mode, double e) {
 qs::SlaOptions options(const Experiment& ex) {
     qs::SlaOptions o = sla_options(ex);
     // The sample is mirror-symmetric, so pairs tie; both solvers refine to 1e-8, which sets the
-    // noise of the failure indices, so that ties are grouped at 1e-6 here (not at the default
-    // 1e-12), for the two solvers to break tied pairs in the same steps.
-    o.tie = 1e-6;
+    // noise of the failure indices; the default tie margin (1e-6) groups them in both.
     return o;
 }
 
