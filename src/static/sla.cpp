@@ -437,9 +437,11 @@ int Sla::solve() {
             // the iteration cannot cycle; what is left violated is counted, and the face held.
             if (it > opt_.free_active_set_iterations && tightens) {
                 ++active_set_violations_;
-                if (held_[p] == 0.0f)
-                    ++holds_;
-                held_[p] = size;
+                if (opt_.hold_growth > 0.0f) {
+                    if (held_[p] == 0.0f)
+                        ++holds_;
+                    held_[p] = size;
+                }
                 continue;
             }
             if (want != cur || flip)

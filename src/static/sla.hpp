@@ -36,7 +36,7 @@ struct SlaOptions {
     int free_active_set_iterations = 5;
     /// A face whose tightening change (open → closed, slip → stick, a slip reversal) the cycle
     /// guard refused stays held in later solves until |σ| + |τ| of its law exceeds this factor
-    /// times its value when it was held (docs/quasi_static.md §3.2).
+    /// times its value when it was held (docs/quasi_static.md §3.2). 0: no holds.
     float hold_growth = 2.0f;
     SolverOptions solver;
     /// Elements of the breaking zone (per element; empty = the whole sample): only pairs with

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <vector>
@@ -181,6 +182,51 @@ TEST(Condensation, GrowingTheZoneMidRunKeepsTheSequence) {
     for (std::size_t k = 0; k < a.force.size(); ++k)
         EXPECT_NEAR(b.force[k], a.force[k], 1e-7 * a.force[0]) << "solve " << k;
     std::printf("%d growths, %zu breaks identical\n", growths, b.broken.size());
+}
+
+// The hold of the cycle guard (docs/quasi_static.md §3.2) saves active-set rounds without moving
+// the tension peak: the faces it holds are broken faces behind the crack, not the ligament that
+// carries the peak. Peak = max over breaks of F_unit / f_max (the force at each break).
+TEST(ContactHold, SavesRoundsAndKeepsTheTensionPeak) {
+    long holds = 0;
+    for (const double e : {1.0, 10.0}) {
+        const Config cfg = small_punch("tension", e);
+        double peak[2] = {0, 0};
+        long changes[2] = {0, 0};
+        std::vector<std::size_t> broken[2];
+        for (int variant = 0; variant < 2; ++variant) {
+            Experiment ex = build_experiment(cfg);
+            qs::SlaOptions o = options(ex);
+            o.hold_growth = variant == 0 ? 2.0f : 0.0f; // default, no holds
+            qs::Sla sla(*ex.sim, o);
+            sla.solve();
+            const double f0 = sla.force();
+            std::vector<std::size_t> crit;
+            for (int k = 0; k < 60; ++k) {
+                const double fmax = sla.critical(crit);
+                if (!(fmax > 0))
+                    break;
+                peak[variant] = std::max(peak[variant], sla.force() / fmax);
+                if (broken[variant].size() < 10)
+                    broken[variant].insert(broken[variant].end(), crit.begin(), crit.end());
+                sla.break_pairs(crit);
+                sla.solve();
+                if (sla.interface_open() || sla.force() < 1e-6 * f0)
+                    break;
+            }
+            changes[variant] = sla.active_set_changes();
+            if (variant == 0)
+                holds += sla.holds();
+        }
+        // Same path up to the peak: the first breaks coincide and the peak agrees to the solve
+        // accuracy (refinement to 1e-8 of the right-hand side).
+        EXPECT_EQ(broken[0], broken[1]) << "e=" << e;
+        EXPECT_NEAR(peak[0], peak[1], 1e-7 * peak[1]) << "e=" << e;
+        EXPECT_LE(changes[0], changes[1]) << "e=" << e;
+        std::printf("e=%g: peak %.9g / %.9g N/m, active-set changes %ld (holds) / %ld\n", e,
+                    peak[0], peak[1], changes[0], changes[1]);
+    }
+    EXPECT_GT(holds, 0); // the sample exercises the hold
 }
 
 } // namespace
