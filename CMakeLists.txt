@@ -61,12 +61,13 @@ endif()
 # SPD solver (SuiteSparse CHOLMOD).
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig REQUIRED)
+find_package(BLAS REQUIRED) # dsyrk for the Schur block of the condensation (OpenBLAS, bootstrap)
 add_library(mcafrac_static
   src/static/stiffness.cpp
   src/static/solver.cpp
   src/static/sla.cpp
 )
-target_link_libraries(mcafrac_static PUBLIC mcafrac_core ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
+target_link_libraries(mcafrac_static PUBLIC mcafrac_core ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY} BLAS::BLAS)
 
 # Application library: configuration, outputs, the run driver and the verification cases.
 add_library(mcafrac_app

@@ -282,7 +282,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                      {"growths", zone_growths},
                      {"condensed_dofs", sla.condensed_dofs()},
                      {"condensed_nonzeros", double(c->schur().row.size())},
-                     {"dropped_round_off_entries", c->dropped_entries()},
+                     {"boundary_dofs", c->gamma_size()},
                      {"analyze_seconds", c->analyze_seconds()},
                      {"factorize_seconds", c->factor_seconds()},
                      {"factor_nonzeros", c->nnz_factor()},

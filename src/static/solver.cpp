@@ -12,6 +12,10 @@
 #include <cstdlib>
 #include <stdexcept>
 
+extern "C" void dsyrk_(const char* uplo, const char* trans, const int* n, const int* k,
+                       const double* alpha, const double* a, const int* lda, const double* beta,
+                       double* c, const int* ldc); // BLAS (OpenBLAS via CHOLMOD's dependency)
+
 namespace mcafrac::qs {
 
 namespace {
@@ -395,21 +399,17 @@ std::vector<std::int64_t> metis_order(const SparseUpper& k, const std::vector<st
     return order;
 }
 
-/// Entries of L_TT L_TTᵀ below this fraction of √(S_ii S_jj) are round-off of exact zeros.
-constexpr double drop_tolerance = 1e-12;
-
 } // namespace
 
 struct Condensation::Impl {
     cholmod_common c;
     cholmod_factor* L = nullptr;
-    std::int64_t n = 0, nr = 0;
-    std::vector<std::int64_t> perm;     ///< position → free index
-    std::vector<std::int64_t> pos_to_t; ///< position − nr → T index
-    std::vector<double> z;              ///< L⁻¹ P b, by position
-    // L_TT by position − nr, compressed columns (lower triangle).
-    std::vector<std::int64_t> lp, li;
-    std::vector<double> lx;
+    std::int64_t n = 0;                ///< free DOFs
+    std::int64_t np = 0, nr = 0;       ///< DOFs of the factorised system R ∪ Γ, of R
+    std::vector<std::int64_t> p_free;  ///< position (in L's order) → free index
+    std::vector<std::int64_t> gamma_t; ///< position − nr → T index (the Γ DOFs)
+    std::vector<double> z;             ///< L⁻¹ P b_P, by position
+    std::vector<double> lgg;           ///< L_ΓΓ, dense column-major ng × ng (lower)
     Impl() { cholmod_l_start(&c); }
     ~Impl() {
         if (L)
@@ -438,31 +438,65 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
     }
     const std::int64_t nr = std::int64_t(r_free.size()), nt = t_size();
     im.nr = nr;
+    // Γ: the T DOFs coupled to R in K. Only they feel R: S = K_TT except on Γ × Γ, where
+    // S_ΓΓ = K_ΓΓ − K_ΓR K_RR⁻¹ K_RΓ.
+    std::vector<std::uint8_t> in_gamma(n, 0);
+    for (std::int64_t col = 0; col < n; ++col)
+        for (std::int64_t q = k.col_ptr[col]; q < k.col_ptr[col + 1]; ++q) {
+            const std::int64_t row = k.row[q];
+            if (rmap[row] >= 0 && tmap[col] >= 0)
+                in_gamma[col] = 1;
+            else if (tmap[row] >= 0 && rmap[col] >= 0)
+                in_gamma[row] = 1;
+        }
+    std::vector<std::int64_t> gmap(n, -1), g_free;
+    for (std::int64_t q = 0; q < n; ++q)
+        if (in_gamma[q]) {
+            gmap[q] = std::int64_t(g_free.size());
+            g_free.push_back(q);
+        }
+    const std::int64_t ng = std::int64_t(g_free.size());
+    gamma_ = ng;
     auto t0 = std::chrono::steady_clock::now();
-    // R first, T last: T is then closed under the elimination tree's ancestors, so that its
-    // block of L is the factor of the Schur complement.
-    im.perm.resize(n);
-    const auto ro = metis_order(k, rmap, nr, c);
-    const auto to = metis_order(k, tmap, nt, c);
-    for (std::int64_t q = 0; q < nr; ++q)
-        im.perm[q] = r_free[ro[q]];
-    im.pos_to_t.resize(nt);
-    for (std::int64_t q = 0; q < nt; ++q) {
-        im.perm[nr + q] = t_free_[to[q]];
-        im.pos_to_t[q] = to[q];
+    // The system R ∪ Γ in ascending free order (its own numbering), factorised with R first
+    // (METIS on the R graph) and Γ last (METIS on Γ): Γ is then closed under the elimination
+    // tree's ancestors, and L_ΓΓ L_ΓΓᵀ = S_ΓΓ.
+    std::vector<std::int64_t> sub(n, -1), sub_free;
+    for (std::int64_t q = 0; q < n; ++q)
+        if (rmap[q] >= 0 || in_gamma[q]) {
+            sub[q] = std::int64_t(sub_free.size());
+            sub_free.push_back(q);
+        }
+    const std::int64_t np = std::int64_t(sub_free.size());
+    im.np = np;
+    const SparseUpper kp = restrict_upper(k, sub, np);
+    std::vector<std::int64_t> perm(np); // position → sub index
+    {
+        const auto ro = metis_order(k, rmap, nr, c);
+        const auto go = metis_order(k, gmap, ng, c);
+        for (std::int64_t q = 0; q < nr; ++q)
+            perm[q] = sub[r_free[ro[q]]];
+        im.gamma_t.resize(ng);
+        for (std::int64_t q = 0; q < ng; ++q) {
+            perm[nr + q] = sub[g_free[go[q]]];
+            im.gamma_t[q] = tmap[g_free[go[q]]];
+        }
     }
-    cholmod_sparse A = sparse_view(std::size_t(n), std::size_t(n), k.col_ptr.data(), k.row.data(),
-                                   k.val.data(), k.row.size(), 1);
+    im.p_free.resize(np);
+    for (std::int64_t q = 0; q < np; ++q)
+        im.p_free[q] = sub_free[perm[q]];
+    cholmod_sparse A = sparse_view(std::size_t(np), std::size_t(np), kp.col_ptr.data(),
+                                   kp.row.data(), kp.val.data(), kp.row.size(), 1);
     c.nmethods = 1;
     c.method[0].ordering = CHOLMOD_GIVEN;
-    c.postorder = 0; // a postorder could interleave R and T
+    c.postorder = 0; // a postorder could interleave R and Γ
     c.supernodal = CHOLMOD_SUPERNODAL;
-    im.L = cholmod_l_analyze_p(&A, im.perm.data(), nullptr, 0, &c);
+    im.L = cholmod_l_analyze_p(&A, perm.data(), nullptr, 0, &c);
     if (!im.L)
         throw std::runtime_error("CHOLMOD analyze of the condensation failed");
     const auto* lperm = static_cast<const std::int64_t*>(im.L->Perm);
-    for (std::int64_t q = 0; q < n; ++q)
-        if (lperm[q] != im.perm[q])
+    for (std::int64_t q = 0; q < np; ++q)
+        if (lperm[q] != perm[q])
             throw std::logic_error("qs::Condensation: CHOLMOD did not keep the given order");
     analyze_s_ = seconds_since(t0);
     t0 = std::chrono::steady_clock::now();
@@ -474,11 +508,11 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
     }
     flops_ = c.fl;
     nnz_ = c.lnz;
-    // z = L⁻¹ P b.
-    cholmod_dense* B = cholmod_l_zeros(std::size_t(n), 1, CHOLMOD_REAL, &c);
+    // z = L⁻¹ P b_P.
+    cholmod_dense* B = cholmod_l_zeros(std::size_t(np), 1, CHOLMOD_REAL, &c);
     double* bx = static_cast<double*>(B->x);
-    for (std::int64_t q = 0; q < n; ++q)
-        bx[q] = b[im.perm[q]];
+    for (std::int64_t q = 0; q < np; ++q)
+        bx[q] = b[im.p_free[q]];
     cholmod_dense* Z = nullptr;
     {
         const SingleBlasThread one;
@@ -487,77 +521,89 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
     if (!Z)
         throw std::runtime_error("CHOLMOD solve failed");
     const double* zx = static_cast<const double*>(Z->x);
-    im.z.assign(zx, zx + n);
+    im.z.assign(zx, zx + np);
     cholmod_l_free_dense(&Z, &c);
     cholmod_l_free_dense(&B, &c);
-    // L_TT out of the supernodes (columns ≥ nr; their rows are ≥ the column, hence in T).
+    // L_ΓΓ (dense: Γ is one block of the filled graph) out of the supernodes of columns ≥ nr.
     const cholmod_factor& F = *im.L;
     const auto* super = static_cast<const std::int64_t*>(F.super);
     const auto* pi = static_cast<const std::int64_t*>(F.pi);
     const auto* px = static_cast<const std::int64_t*>(F.px);
     const auto* ls = static_cast<const std::int64_t*>(F.s);
     const auto* lxv = static_cast<const double*>(F.x);
-    im.lp.assign(nt + 1, 0);
+    im.lgg.assign(std::size_t(ng) * std::size_t(ng), 0.0);
     for (std::size_t sn = 0; sn < F.nsuper; ++sn) {
         const std::int64_t k1 = super[sn], k2 = super[sn + 1], nrow = pi[sn + 1] - pi[sn];
         for (std::int64_t j = std::max(k1, nr); j < k2; ++j) {
             const std::int64_t jj = j - k1;
-            for (std::int64_t r = jj; r < nrow; ++r) {
-                const double v = lxv[px[sn] + jj * nrow + r];
-                if (v == 0.0)
-                    continue;
-                im.li.push_back(ls[pi[sn] + r] - nr);
-                im.lx.push_back(v);
-            }
-            im.lp[j - nr + 1] = std::int64_t(im.li.size());
+            for (std::int64_t r = jj; r < nrow; ++r)
+                im.lgg[std::size_t(j - nr) * std::size_t(ng) + std::size_t(ls[pi[sn] + r] - nr)] =
+                    lxv[px[sn] + jj * nrow + r];
         }
     }
-    // b̃_T = L_TT z_T, in the T numbering.
+    // S_ΓΓ = L_ΓΓ L_ΓΓᵀ (upper triangle, column-major) and b̃_Γ = L_ΓΓ z_Γ.
+    std::vector<double> sgg(std::size_t(ng) * std::size_t(ng), 0.0);
+    if (ng > 0) {
+        const SingleBlasThread one;
+        const char uplo = 'U', trans = 'N';
+        const int nn = int(ng), kk = int(ng);
+        const double one_d = 1.0, zero_d = 0.0;
+        dsyrk_(&uplo, &trans, &nn, &kk, &one_d, im.lgg.data(), &nn, &zero_d, sgg.data(), &nn);
+    }
     bt_.assign(nt, 0.0);
-    for (std::int64_t col = 0; col < nt; ++col)
-        for (std::int64_t q = im.lp[col]; q < im.lp[col + 1]; ++q)
-            bt_[im.pos_to_t[im.li[q]]] += im.lx[q] * im.z[nr + col];
-    // S = L_TT L_TTᵀ with the rows relabelled to the T numbering.
-    std::vector<std::int64_t> rows_t(im.li.size());
-    for (std::size_t q = 0; q < im.li.size(); ++q)
-        rows_t[q] = im.pos_to_t[im.li[q]];
-    cholmod_sparse Lt = sparse_view(std::size_t(nt), std::size_t(nt), im.lp.data(), rows_t.data(),
-                                    im.lx.data(), rows_t.size(), 0);
-    Lt.sorted = 0;
-    cholmod_sparse* C = cholmod_l_aat(&Lt, nullptr, 0, 1, &c);
-    if (!C)
-        throw std::runtime_error("CHOLMOD: Schur complement product failed");
-    cholmod_sparse* U = cholmod_l_copy(C, 1, 1, &c);
-    cholmod_l_free_sparse(&C, &c);
-    if (!U || !cholmod_l_sort(U, &c))
-        throw std::runtime_error("CHOLMOD: Schur complement copy failed");
-    const auto* up = static_cast<const std::int64_t*>(U->p);
-    const auto* ui = static_cast<const std::int64_t*>(U->i);
-    const auto* ux = static_cast<const double*>(U->x);
-    // L_TT L_TTᵀ has the pattern of the filled graph, but S = K_TT − K_TR K_RR⁻¹ K_RT is nonzero
-    // only on K_TT's pattern and among the T DOFs next to R: the other entries cancel exactly
-    // and come out as round-off, |S_ij| ~ 1e-16·√(S_ii S_jj). They are dropped (a relative
-    // change of the operator of ~1e-13, far below the 1e-8 refinement tolerance), which keeps
-    // the T problem as sparse as the physics makes it.
-    std::vector<double> diag(nt, 0.0);
-    for (std::int64_t col = 0; col < nt; ++col)
-        for (std::int64_t q = up[col]; q < up[col + 1]; ++q)
-            if (ui[q] == col)
-                diag[col] = std::abs(ux[q]);
+    for (std::int64_t q = 0; q < nt; ++q)
+        bt_[q] = b[t_free_[q]];
+    for (std::int64_t i = 0; i < ng; ++i) {
+        double sum = 0;
+        for (std::int64_t j = 0; j <= i; ++j)
+            sum += im.lgg[std::size_t(j) * std::size_t(ng) + std::size_t(i)] * im.z[nr + j];
+        bt_[im.gamma_t[i]] = sum;
+    }
+    // S in the T numbering: K_TT with its Γ × Γ block replaced by S_ΓΓ.
+    const SparseUpper ktt = restrict_upper(k, tmap, nt);
+    std::vector<std::int64_t> t_to_g(nt, -1);
+    for (std::int64_t q = 0; q < ng; ++q)
+        t_to_g[im.gamma_t[q]] = q;
+    std::vector<std::int64_t> g_by_t; // the T indices of Γ, ascending
+    for (std::int64_t q = 0; q < nt; ++q)
+        if (t_to_g[q] >= 0)
+            g_by_t.push_back(q);
     schur_.n = nt;
     schur_.col_ptr.assign(nt + 1, 0);
     for (std::int64_t col = 0; col < nt; ++col) {
-        for (std::int64_t q = up[col]; q < up[col + 1]; ++q) {
-            const std::int64_t r = ui[q];
-            if (r != col && !(std::abs(ux[q]) > drop_tolerance * std::sqrt(diag[r] * diag[col])))
-                continue;
-            schur_.row.push_back(r);
-            schur_.val.push_back(ux[q]);
+        const std::int64_t gc = t_to_g[col];
+        if (gc < 0) {
+            for (std::int64_t q = ktt.col_ptr[col]; q < ktt.col_ptr[col + 1]; ++q) {
+                schur_.row.push_back(ktt.row[q]);
+                schur_.val.push_back(ktt.val[q]);
+            }
+        } else {
+            // Merge the interior rows of K_TT's column with every Γ row ≤ col (sorted).
+            std::int64_t q = ktt.col_ptr[col];
+            const std::int64_t qe = ktt.col_ptr[col + 1];
+            auto g = g_by_t.begin();
+            while (q < qe || (g != g_by_t.end() && *g <= col)) {
+                while (q < qe && t_to_g[ktt.row[q]] >= 0) // Γ rows come from S_ΓΓ
+                    ++q;
+                const std::int64_t rk = q < qe ? ktt.row[q] : nt;
+                const std::int64_t rg = (g != g_by_t.end() && *g <= col) ? *g : nt;
+                if (rk == nt && rg == nt)
+                    break;
+                if (rk < rg) {
+                    schur_.row.push_back(rk);
+                    schur_.val.push_back(ktt.val[q]);
+                    ++q;
+                } else {
+                    const std::int64_t gr = t_to_g[rg], lo = std::min(gr, gc),
+                                       hi = std::max(gr, gc);
+                    schur_.row.push_back(rg);
+                    schur_.val.push_back(sgg[std::size_t(hi) * std::size_t(ng) + std::size_t(lo)]);
+                    ++g;
+                }
+            }
         }
         schur_.col_ptr[col + 1] = std::int64_t(schur_.row.size());
     }
-    dropped_ = double(up[nt]) - double(schur_.row.size());
-    cholmod_l_free_sparse(&U, &c);
     factor_s_ = seconds_since(t0);
     peak_ = double(c.memory_usage);
 }
@@ -568,34 +614,27 @@ void Condensation::expand(const std::vector<double>& xt, std::vector<double>& x_
     Impl& im = *impl_;
     cholmod_common& c = im.c;
     const auto t0 = std::chrono::steady_clock::now();
-    const std::int64_t n = im.n, nr = im.nr, nt = t_size();
-    // V = [z_R; L_TTᵀ x_T]; Lᵀ W = V gives W_T = x_T and W_R = L_RR⁻ᵀ (z_R − L_TRᵀ x_T).
-    cholmod_dense* V = cholmod_l_zeros(std::size_t(n), 1, CHOLMOD_REAL, &c);
+    const std::int64_t np = im.np, nr = im.nr, ng = np - nr, nt = t_size();
+    // V = [z_R; L_ΓΓᵀ x_Γ]; Lᵀ W = V gives W_Γ = x_Γ and W_R = L_RR⁻ᵀ (z_R − L_ΓRᵀ x_Γ).
+    cholmod_dense* V = cholmod_l_zeros(std::size_t(np), 1, CHOLMOD_REAL, &c);
     double* v = static_cast<double*>(V->x);
     std::copy(im.z.begin(), im.z.begin() + nr, v);
-    for (std::int64_t col = 0; col < nt; ++col) {
+    for (std::int64_t j = 0; j < ng; ++j) {
         double sum = 0;
-        for (std::int64_t q = im.lp[col]; q < im.lp[col + 1]; ++q)
-            sum += im.lx[q] * xt[im.pos_to_t[im.li[q]]];
-        v[nr + col] = sum;
+        const double* col = im.lgg.data() + std::size_t(j) * std::size_t(ng);
+        for (std::int64_t i = j; i < ng; ++i)
+            sum += col[i] * xt[im.gamma_t[i]];
+        v[nr + j] = sum;
     }
     const SingleBlasThread one;
     cholmod_dense* W = cholmod_l_solve(CHOLMOD_Lt, im.L, V, &c);
     if (!W)
         throw std::runtime_error("CHOLMOD solve failed");
     const double* w = static_cast<const double*>(W->x);
-    x_free.assign(n, 0.0);
-    for (std::int64_t q = 0; q < n; ++q)
-        x_free[im.perm[q]] = w[q];
-    if (std::getenv("MCAFRAC_QS_DEBUG")) {
-        double dmax = 0, xmax = 0;
-        for (std::int64_t q = 0; q < nt; ++q) {
-            dmax = std::max(dmax, std::abs(x_free[t_free_[q]] - xt[q]));
-            xmax = std::max(xmax, std::abs(xt[q]));
-        }
-        std::fprintf(stderr, "qs: expand: |W_T - x_T| = %.3g of %.3g\n", dmax, xmax);
-    }
-    for (std::int64_t q = 0; q < nt; ++q) // exactly the T solution (W_T equals it to round-off)
+    x_free.assign(std::size_t(im.n), 0.0);
+    for (std::int64_t q = 0; q < nr; ++q)
+        x_free[im.p_free[q]] = w[q];
+    for (std::int64_t q = 0; q < nt; ++q) // the T solution itself (W_Γ equals it to round-off)
         x_free[t_free_[q]] = xt[q];
     cholmod_l_free_dense(&W, &c);
     cholmod_l_free_dense(&V, &c);

@@ -89,13 +89,14 @@ private:
 
 /// Static condensation of K_ff onto a subset T of the free DOFs (docs/quasi_static.md §4.2).
 ///
-/// With R the other free DOFs, ordered first (METIS on the R graph, then METIS on T), the
-/// supernodal Cholesky factor L of K_ff = L Lᵀ has the blocks L_RR, L_TR, L_TT, and
-/// L_TT L_TTᵀ = S = K_TT − K_TR K_RR⁻¹ K_RT, the exact Schur complement. Changes of K confined to
-/// T × T then leave L_RR and L_TR untouched, so the T problem S' x_T = b̃_T is solved on its own,
+/// With R the other free DOFs and Γ ⊂ T the T DOFs coupled to R, the Schur complement
+/// S = K_TT − K_TR K_RR⁻¹ K_RT equals K_TT except on Γ × Γ. The system R ∪ Γ is factorised once
+/// with R first (METIS on the R graph) and Γ last, supernodally: L_ΓΓ L_ΓΓᵀ = S_ΓΓ. Changes of K
+/// confined to T × T then leave L untouched, so the T problem S' x_T = b̃_T is solved on its own,
 /// and the R part follows from one back substitution:
 ///
-///   z = L⁻¹ b (once),  b̃_T = L_TT z_T,  x_R = L_RR⁻ᵀ (z_R − L_TRᵀ x_T)
+///   z = L⁻¹ b_{R∪Γ} (once),  b̃_Γ = L_ΓΓ z_Γ (b̃ = b on T's interior),
+///   x_R = L_RR⁻ᵀ (z_R − L_ΓRᵀ x_Γ)
 ///
 /// valid as long as the R part of b does not change (changes of b confined to T are added to
 /// b̃_T by the caller).
@@ -126,8 +127,8 @@ public:
     double nnz_factor() const { return nnz_; }
     double peak_bytes() const { return peak_; }
     double flops() const { return flops_; }
-    /// Entries of L_TT L_TTᵀ dropped as round-off of exact zeros.
-    double dropped_entries() const { return dropped_; }
+    /// Γ: the T DOFs coupled to R (only their block of S differs from K_TT).
+    std::int64_t gamma_size() const { return gamma_; }
 
 private:
     struct Impl;
@@ -136,7 +137,7 @@ private:
     SparseUpper schur_;
     std::vector<double> bt_;
     double factor_s_ = 0, analyze_s_ = 0, expand_s_ = 0, nnz_ = 0, peak_ = 0, flops_ = 0;
-    double dropped_ = 0;
+    std::int64_t gamma_ = 0;
     long expansions_ = 0;
 };
 
