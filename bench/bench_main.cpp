@@ -134,7 +134,8 @@ Simulation make_block(long n) {
     rule.params.kind = CriterionKind::von_mises;
     rule.params.tensile_strength = 1e15; // Pa: evaluated on every bonded pair, never reached
     sim.set_fracture(rule);
-    sim.set_record_work(false); // as in `mcafrac run`: no output reads σ_v, τ_v, Δr, Δl, Δϑ
+    sim.set_record_work(false);  // as in `mcafrac run`: no output reads σ_v, τ_v, Δr, Δl, Δϑ
+    sim.set_store_fields(false); // and σ̄, the occupancy only at output steps (none here)
     return sim;
 }
 

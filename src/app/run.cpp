@@ -90,7 +90,10 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
     PvdSeries element_series((dir / "elements.pvd").string());
     PvdSeries pair_series((dir / "pairs.pvd").string());
     int frame = 0;
+    // The steps do not store σ̄ and the occupancy (setup.cpp: set_store_fields(false)); every
+    // output that reads them and the checkpoint bring them up to date first.
     auto snapshot = [&]() {
+        sim.update_fields();
         write_frame(opt.out_dir, sim, sim.time(), cfg.output.pairs, frame, element_series,
                     pair_series);
     };
@@ -114,6 +117,7 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
     // bottom forces.
     std::vector<std::array<double, 4>> pre_break;
     auto record = [&]() {
+        sim.update_fields(); // elastic_energy reads the occupancy
         const double force = component(sim.reaction(ex.driven_group), ex.driven);
         const double support = -component(sim.reaction(ex.support_group), ex.driven);
         const double u = ex.motion.displacement(sim.time());
@@ -176,6 +180,7 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
     // copy of the large arrays).
     Checkpoint out;
     auto save_checkpoint = [&]() {
+        sim.update_fields();
         load->sync();
         broken->sync();
         out.config_text = resolved;
@@ -231,6 +236,7 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
     std::string failure, stop_reason = "max_displacement";
     // Stress profile along the support body's surface row (paper Figs. 4–5).
     auto write_profile = [&](const std::string& path, double nominal) {
+        sim.update_fields();
         std::vector<int> row = lat.groups.at(ex.support_body + ".top");
         std::sort(row.begin(), row.end(), [&](int a, int b) { return sim.el.x[a] < sim.el.x[b]; });
         CsvWriter csv(path, {"x_m", "von_mises_Pa", "sigma_xx_Pa", "sigma_yy_Pa", "sigma_xy_Pa",
@@ -273,6 +279,7 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
                 failure = buf;
                 status = 1;
                 stop_reason = "blow-up";
+                sim.update_fields();
                 write_vtu((dir / "vtu" / "blowup_elements.vtu").string(), element_grid(sim));
                 break;
             }

@@ -71,9 +71,13 @@ struct FastPath::GatherArgs {
     // mean_stress
     const double* th;
     double *th_old, *vol, *dvol, *a, *occ; ///< dvol: el.dvol, or null (not recorded)
+    /// occ null (fields not stored): the occupancy goes to occ_out only for a segment with an
+    /// element whose faces do not all count (occupancy ≠ occ_full[degree]).
+    double* occ_out;
+    const double* occ_full;
     // tensors_forces
     const double *sigma, *tau, *nx, *ny, *r, *qi;
-    double *sxx, *syy, *sxy, *szz, *fx, *fy, *tq;
+    double *sxx, *syy, *sxy, *szz, *fx, *fy, *tq; ///< sxx … szz null: σ̄ not stored
     bool bound;
     double q_safe;
 };
@@ -348,11 +352,14 @@ MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg, con
     }
 }
 
-/// Predictor gather of a segment: ϑ, Δϑ, a, occupancy; θ_old = θ.
-MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& seg,
+/// Predictor gather of a segment: ϑ, Δϑ, a, occupancy; θ_old = θ. Returns whether the
+/// segment's occupancy went to the store (always when g.occ is set).
+MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& seg,
                                      const WorkMap& wm) {
     const double w = g.w;
+    double occ_tmp[block_elements]; // the occupancy when not stored (a segment is in one block)
     if (seg.deg < 0) {
+        bool partial = false;
         for (long e = seg.e0; e < seg.e0 + seg.len; ++e) {
             const LawConstants& l = g.law[g.material[e]];
             double sum = 0.0, o = 0.0;
@@ -369,10 +376,20 @@ MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& 
             ops::predictor_element(sum, o, l, g.vol[e], dvol, g.a[e]);
             if (g.dvol)
                 g.dvol[e] = dvol;
-            g.occ[e] = o;
+            if (g.occ) {
+                g.occ[e] = o;
+            } else {
+                const int deg = g.begin[e + 1] - g.begin[e];
+                partial = partial || deg > 6 || o != g.occ_full[deg];
+                occ_tmp[e - seg.e0] = o;
+            }
             g.th_old[e] = g.th[e];
         }
-        return;
+        if (g.occ)
+            return true;
+        if (partial)
+            std::memcpy(g.occ_out + seg.e0, occ_tmp, sizeof(double) * seg.len);
+        return partial;
     }
     const LawConstants l = g.law[seg.material];
     const int block = seg.e0 / block_elements;
@@ -390,7 +407,7 @@ MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& 
         double* __restrict vol = g.vol + e0;
         double* __restrict dvol = g.dvol ? g.dvol + e0 : unused;
         double* __restrict a = g.a + e0;
-        double* __restrict occ = g.occ + e0;
+        double* __restrict occ = g.occ ? g.occ + e0 : occ_tmp + t0;
         const double* __restrict wx[6];
         const std::int64_t* __restrict cnt[6];
         bool use[6];
@@ -418,6 +435,17 @@ MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& 
             th_old[t] = th[t];
         }
     }
+    if (g.occ)
+        return true;
+    // Not stored: kept only when some face does not count (else update_fields knows it).
+    const double full = g.occ_full[seg.deg];
+    long partial = 0;
+#pragma omp simd reduction(| : partial)
+    for (int t = 0; t < seg.len; ++t)
+        partial |= occ_tmp[t] != full ? 1 : 0;
+    if (partial)
+        std::memcpy(g.occ_out + seg.e0, occ_tmp, sizeof(double) * seg.len);
+    return partial != 0;
 }
 
 /// One slot of a run of the tensors-and-forces gather: adds the faces of pairs p .. p + nb − 1
@@ -489,10 +517,12 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
                 }
             }
             const double zz = g.law[g.material[e]].zz_factor * (xx + yy);
-            g.sxx[e] = xx;
-            g.syy[e] = yy;
-            g.sxy[e] = xy;
-            g.szz[e] = zz;
+            if (g.sxx) {
+                g.sxx[e] = xx;
+                g.syy[e] = yy;
+                g.sxy[e] = xy;
+                g.szz[e] = zz;
+            }
             g.fx[e] = sx;
             g.fy[e] = sy;
             g.tq[e] = sm;
@@ -538,13 +568,26 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
             }
         }
         const long e0 = seg.e0 + b;
+        double* __restrict fx = g.fx + e0;
+        double* __restrict fy = g.fy + e0;
+        double* __restrict tq = g.tq + e0;
+        if (!g.sxx) { // σ̄ not stored
+#pragma omp simd reduction(| : hot)
+            for (int t = 0; t < nb; ++t) {
+                const double xx = axx[t], yy = ayy[t], xy = axy[t];
+                const double zz = zz_factor * (xx + yy);
+                fx[t] = afx[t];
+                fy[t] = afy[t];
+                tq[t] = atq[t];
+                if (bound) // NaN counts as hot
+                    hot |= !(ops::von_mises_sq(xx, yy, xy, zz) < q_safe) ? 1 : 0;
+            }
+            continue;
+        }
         double* __restrict sxx = g.sxx + e0;
         double* __restrict syy = g.syy + e0;
         double* __restrict sxy = g.sxy + e0;
         double* __restrict szz = g.szz + e0;
-        double* __restrict fx = g.fx + e0;
-        double* __restrict fy = g.fy + e0;
-        double* __restrict tq = g.tq + e0;
 #pragma omp simd reduction(| : hot)
         for (int t = 0; t < nb; ++t) {
             const double xx = axx[t], yy = ayy[t], xy = axy[t];
@@ -569,7 +612,7 @@ struct Kernels {
     void (*kick)(const KickArgs&, const ElementSegment&, bool);
     void (*kinematics)(const KinArgs&, const PairSegment&, bool, const WorkMap&);
     void (*update)(const UpdateArgs&, const PairSegment&, const WorkMap&);
-    void (*mean_stress)(const GatherArgs&, const ElementSegment&, const WorkMap&);
+    bool (*mean_stress)(const GatherArgs&, const ElementSegment&, const WorkMap&);
     bool (*tensors_forces)(const GatherArgs&, const ElementSegment&, const WorkMap&);
 };
 
@@ -584,9 +627,9 @@ struct Kernels {
     ATTR void update_##NAME(const UpdateArgs& u, const PairSegment& s, const WorkMap& wm) {        \
         update_body(u, s, wm);                                                                     \
     }                                                                                              \
-    ATTR void mean_stress_##NAME(const GatherArgs& g, const ElementSegment& s,                     \
+    ATTR bool mean_stress_##NAME(const GatherArgs& g, const ElementSegment& s,                     \
                                  const WorkMap& wm) {                                              \
-        mean_stress_body(g, s, wm);                                                                \
+        return mean_stress_body(g, s, wm);                                                         \
     }                                                                                              \
     ATTR bool tensors_forces_##NAME(const GatherArgs& g, const ElementSegment& s,                  \
                                     const WorkMap& wm) {                                           \
@@ -722,6 +765,22 @@ void FastPath::build(const Model& model, const ElementStore& el, const PairStore
     thread_breaks_.resize(static_cast<std::size_t>(threads_));
     build_segments(el, pr);
     work_key_[0] = -1; // lay out the work arrays again at the next step
+    // The occupancy of an element whose k faces all count: w added k times from +0.0, as in
+    // the gathers (which add +0.0 for an unused slot).
+    w_ = model.w;
+    zz_factor_.resize(nm);
+    for (std::size_t a = 0; a < nm; ++a)
+        zz_factor_[a] = model.law[a].zz_factor;
+    double o = 0.0;
+    for (int k = 0; k <= 6; ++k) {
+        occ_full_[k] = o;
+        o += model.w;
+    }
+    hot_block_.assign(static_cast<std::size_t>(blocks_), 1);
+    need_pairs_.assign(static_cast<std::size_t>(blocks_), 0);
+    need_stress_.assign(static_cast<std::size_t>(blocks_), 0);
+    occ_stored_.assign(element_segments_.size(), 1);
+    sigma_stale_ = occ_stale_ = false; // the stores hold the fields as given
 }
 
 void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
@@ -986,7 +1045,8 @@ FastPath::UpdateArgs FastPath::update_args(const Model& model, double dt, const 
 }
 
 FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRule* rule,
-                                           ElementStore& el, const PairStore& pr) {
+                                           ElementStore& el, const PairStore& pr, bool store_sigma,
+                                           bool store_occ) {
     GatherArgs g{};
     g.begin = adj_begin_.data();
     g.adj = adj_.data();
@@ -1001,17 +1061,19 @@ FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRul
     g.vol = el.vol.data();
     g.dvol = record_work_ && el.dvol.size() == n_ ? el.dvol.data() : nullptr;
     g.a = el.a.data();
-    g.occ = el.occupancy.data();
+    g.occ = store_occ ? el.occupancy.data() : nullptr;
+    g.occ_out = el.occupancy.data();
+    g.occ_full = occ_full_;
     g.sigma = pr.sigma.data();
     g.tau = pr.tau.data();
     g.nx = pr.nx.data();
     g.ny = pr.ny.data();
     g.r = pr.r.data();
     g.qi = pr.qi.data();
-    g.sxx = el.sxx.data();
-    g.syy = el.syy.data();
-    g.sxy = el.sxy.data();
-    g.szz = el.szz.data();
+    g.sxx = store_sigma ? el.sxx.data() : nullptr;
+    g.syy = store_sigma ? el.syy.data() : nullptr;
+    g.sxy = store_sigma ? el.sxy.data() : nullptr;
+    g.szz = store_sigma ? el.szz.data() : nullptr;
     g.fx = el.fx.data();
     g.fy = el.fy.data();
     g.tq = el.torque.data();
@@ -1097,6 +1159,7 @@ void FastPath::mean_stress(const Model& model, ElementStore& el, const PairStore
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) if (parallel())
     for (long s = 0; s < count(element_segments_.size()); ++s)
         K.mean_stress(g, seg[s], wm);
+    occ_stale_ = false;
 }
 
 void FastPath::pair_update(const Model& model, double dt, const ElementStore& el, PairStore& pr) {
@@ -1124,6 +1187,7 @@ void FastPath::tensors_forces(const Model& model, const FractureRule& rule, Elem
     for (long s = 0; s < count(element_segments_.size()); ++s)
         hot = K.tensors_forces(g, seg[s], wm) || hot;
     any_hot_ = hot;
+    sigma_stale_ = false;
 }
 
 void FastPath::sweep(const Box& box, const Model& model, double dt, const FractureRule& rule,
@@ -1143,7 +1207,12 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
     prepare_work(true);
     const KinArgs k = kin_args(box, model, el, pr);
     const UpdateArgs u = update_args(model, dt, el, pr);
-    const GatherArgs g = gather_args(model, &rule, el, pr);
+    // σ̄ is needed by criteria() every step unless the von Mises bound applies (which then
+    // recomputes what it needs on a step with an element near the threshold).
+    const bool store_sigma = store_fields_ || (rule.enabled() && !(von_mises_bound(rule) > 0));
+    const GatherArgs g = gather_args(model, &rule, el, pr, store_sigma, store_fields_);
+    char* const hot_block = hot_block_.data();
+    char* const occ_stored = occ_stored_.data();
     const bool periodic = box.periodic_x || box.periodic_y;
     const Kernels& K = kernels(isa_index_);
     const PairSegment* pseg = pair_segments_.data();
@@ -1163,7 +1232,7 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
     };
     auto do_m = [&](int b, const WorkMap& wm) {
         for (int s = eblk[b]; s < eblk[b + 1]; ++s)
-            K.mean_stress(g, eseg[s], wm);
+            occ_stored[s] = K.mean_stress(g, eseg[s], wm) ? 1 : 0;
     };
     auto do_u = [&](int b, const WorkMap& wm) {
         for (int s = pblk[b]; s < pblk[b + 1]; ++s)
@@ -1188,6 +1257,7 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
             if (kick) // the segment's forces are final
                 K.kick(ka, eseg[s], false);
         }
+        hot_block[b] = hot ? 1 : 0;
         return hot;
     };
     // Which items of region [S, E) its own sweep can do (the others wait for the barriers).
@@ -1259,6 +1329,8 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
         }
     }
     any_hot_ = hot;
+    sigma_stale_ = !store_sigma;
+    occ_stale_ = !store_fields_;
 }
 
 double FastPath::von_mises_bound(const FractureRule& rule) {
@@ -1269,7 +1341,45 @@ double FastPath::von_mises_bound(const FractureRule& rule) {
     return (0.99 * Y) * (0.99 * Y);
 }
 
-void FastPath::criteria(const FractureRule& rule, const ElementStore& el, const PairStore& pr,
+void FastPath::element_stress(ElementStore& el, const PairStore& pr, int e0, int e1) const {
+    // The faces in ascending pair order, inactive ones skipped: the sums of the gathers and of
+    // the reference scatter (an inactive face adds +0.0 there, which changes no sum).
+    const double w = w_;
+    for (int e = e0; e < e1; ++e) {
+        double xx = 0.0, yy = 0.0, xy = 0.0;
+        for (int k = adj_begin_[e]; k < adj_begin_[e + 1]; ++k) {
+            const std::uint32_t p = adj_[k] >> 1;
+            if (!ops::face_active(pr.bonded[p] != 0, pr.sigma[p]))
+                continue;
+            const ops::FaceTensor t =
+                ops::face_tensor(pr.sigma[p], pr.tau[p], pr.nx[p], pr.ny[p], w);
+            xx += t.xx;
+            yy += t.yy;
+            xy += t.xy;
+        }
+        el.sxx[e] = xx;
+        el.syy[e] = yy;
+        el.sxy[e] = xy;
+        el.szz[e] = zz_factor_[el.material[e]] * (xx + yy);
+    }
+}
+
+void FastPath::update_fields(ElementStore& el, const PairStore& pr) {
+    if (sigma_stale_)
+        element_stress(el, pr, 0, static_cast<int>(n_));
+    if (occ_stale_) {
+        for (std::size_t s = 0; s < element_segments_.size(); ++s) {
+            if (occ_stored_[s])
+                continue;
+            const ElementSegment& seg = element_segments_[s];
+            for (int e = seg.e0; e < seg.e0 + seg.len; ++e)
+                el.occupancy[e] = occ_full_[adj_begin_[e + 1] - adj_begin_[e]];
+        }
+    }
+    sigma_stale_ = occ_stale_ = false;
+}
+
+void FastPath::criteria(const FractureRule& rule, ElementStore& el, const PairStore& pr,
                         std::vector<BreakEvent>& out) {
     if (!rule.enabled())
         return;
@@ -1282,6 +1392,55 @@ void FastPath::criteria(const FractureRule& rule, const ElementStore& el, const 
     const bool bound = bound_ > 0 && bound_ == von_mises_bound(rule);
     if (bound && !any_hot_)
         return;
+    if (sigma_stale_ && bound) {
+        // σ̄ was not stored by the sweep. A pair can break only if its i or j reached the bound
+        // (q_i, q_j < (0.99 Y)² gives ½(q_i + q_j) < (0.99 Y)² in floating point too, and a
+        // NaN counts as hot): the pairs of the blocks c with a hot block in c − L … c (a pair is
+        // in the block of j, and i ≥ j − L·block). Their elements lie within L blocks of a hot
+        // one; σ̄ is recomputed there (the faces are still as in the sweep: no break yet).
+        const int L = lag();
+        const std::size_t first = out.size();
+        for (int c = 0; c < blocks_; ++c) {
+            char a = 0, b = 0;
+            for (int d = std::max(0, c - L); d <= c; ++d)
+                a |= hot_block_[d];
+            for (int d = std::max(0, c - L); d <= std::min(blocks_ - 1, c + L); ++d)
+                b |= hot_block_[d];
+            need_pairs_[c] = a;
+            need_stress_[c] = b;
+        }
+        for (int c = 0; c < blocks_; ++c)
+            if (need_stress_[c])
+                element_stress(el, pr, c * block_elements,
+                               std::min((c + 1) * block_elements, static_cast<int>(n_)));
+        auto q = [&](int e) {
+            return ops::von_mises_sq(el.sxx[e], el.syy[e], el.sxy[e], el.szz[e]);
+        };
+        auto pair = [&](int p) {
+            if (!pr.bonded[p] || (rule.interface_only && !pr.interface[p]))
+                return;
+            const int i = pr.i[p], j = pr.j[p];
+            if (0.5 * (q(i) + q(j)) < bound_)
+                return;
+            const Stress si{el.sxx[i], el.syy[i], el.sxy[i], el.szz[i]};
+            const Stress sj{el.sxx[j], el.syy[j], el.sxy[j], el.szz[j]};
+            const double f = failure_index(pair_stress(si, sj), pr.sigma[p], rule.params);
+            if (f >= 1.0)
+                out.push_back({p, f});
+        };
+        for (int c = 0; c < blocks_; ++c) {
+            if (!need_pairs_[c])
+                continue;
+            for (int s = pair_block_[c]; s < pair_block_[c + 1]; ++s) {
+                const PairSegment& seg = pair_segments_[s];
+                for (int t = 0; t < seg.len; ++t)
+                    pair(seg.i0 < 0 ? indexed_pairs_[seg.p0 + t] : seg.p0 + t);
+            }
+        }
+        std::sort(out.begin() + static_cast<long>(first), out.end(),
+                  [](const BreakEvent& x, const BreakEvent& y) { return x.pair < y.pair; });
+        return;
+    }
     if (thread_breaks_.size() < static_cast<std::size_t>(threads_))
         thread_breaks_.resize(static_cast<std::size_t>(threads_));
     const int* __restrict pi = pr.i.data();

@@ -95,8 +95,27 @@ public:
                const Drift* drift = nullptr);
     /// Criteria of every bonded pair that may break; appends the pairs with f ≥ 1 to `out` in
     /// pair order (phase criteria). Call after tensors_forces.
-    void criteria(const FractureRule& rule, const ElementStore& el, const PairStore& pr,
+    void criteria(const FractureRule& rule, ElementStore& el, const PairStore& pr,
                   std::vector<BreakEvent>& out);
+
+    /// With true (the default), every step stores the element fields that only outputs read:
+    /// σ̄ (el.sxx, el.syy, el.sxy, el.szz) and el.occupancy. With false, the fused sweep keeps
+    /// σ̄ in the caches (it still stores it when a criterion other than the von Mises bound needs
+    /// it) and stores the occupancy only for element segments with a face that does not count;
+    /// fields_stale() is then true after a sweep, until update_fields() (less memory traffic
+    /// per step). Results do not depend on it.
+    void set_store_fields(bool on) { store_fields_ = on; }
+    bool store_fields() const { return store_fields_; }
+    /// Whether σ̄ or the occupancy in the stores are not those of the last step.
+    bool fields_stale() const { return sigma_stale_ || occ_stale_; }
+    bool occupancy_stale() const { return occ_stale_; }
+    /// Makes σ̄ and the occupancy in the stores those of the last step, bit for bit: σ̄ is
+    /// recomputed from the committed face stresses and normals, with the faces active as in the
+    /// step (pr.bonded, before the breaks of the step: the caller passes pr with them undone),
+    /// and the occupancy of the segments not stored is that of all faces counting.
+    void update_fields(ElementStore& el, const PairStore& pr);
+    /// The fields are in the stores (the reference path wrote them).
+    void mark_fields_fresh() { sigma_stale_ = occ_stale_ = false; }
 
     /// With true (the default), the step also stores its work values that no later step reads
     /// in pr.sigma_v, pr.tau_v, pr.dr, pr.dl and el.dvol, as the reference loops do; with false
@@ -174,7 +193,7 @@ private:
     KinArgs kin_args(const Box& box, const Model& model, ElementStore& el, PairStore& pr);
     UpdateArgs update_args(const Model& model, double dt, const ElementStore& el, PairStore& pr);
     GatherArgs gather_args(const Model& model, const FractureRule* rule, ElementStore& el,
-                           const PairStore& pr);
+                           const PairStore& pr, bool store_sigma = true, bool store_occ = true);
     void build_segments(const ElementStore& el, const PairStore& pr);
     /// Lag L of the fused sweep in blocks, and its number of regions.
     int lag() const;
@@ -217,6 +236,17 @@ private:
     int ring_ = 1, ring_base_ = 0;     ///< ring slots per thread; first ring slot
     int work_key_[3] = {-1, -1, -1};   ///< layout made for (fused, threads, regions)
     bool record_work_ = true;
+    // Element fields not stored by the last sweep (set_store_fields(false)).
+    bool store_fields_ = true;
+    bool sigma_stale_ = false, occ_stale_ = false;
+    std::vector<char> hot_block_;  ///< per block: an element reached the von Mises bound
+    std::vector<char> occ_stored_; ///< per element segment: occupancy stored by the sweep
+    double occ_full_[7] = {};      ///< occupancy of k faces that all count (Σ w, k terms)
+    std::vector<char> need_pairs_, need_stress_; ///< per block, for criteria() on stale σ̄
+    double w_ = 0;                               ///< Model::w
+    std::vector<double> zz_factor_;              ///< per material: LawConstants::zz_factor
+    /// σ̄ of elements [e0, e1) from pr (faces active by pr.bonded and σ), into el.
+    void element_stress(ElementStore& el, const PairStore& pr, int e0, int e1) const;
     std::vector<std::vector<BreakEvent>> thread_breaks_;
     // von Mises bound: (0.99 Y)² (0 when not used); any element at or above it.
     static double von_mises_bound(const FractureRule& rule);

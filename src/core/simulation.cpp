@@ -120,6 +120,7 @@ bool Simulation::compute_forces(bool then_kick, const FastPath::Drift* drift) {
         evaluate_criteria(fracture_, el, pr, breaks_);
         timers_.start(Phase::forces);
         pair_forces(model_, el, pr);
+        fast_.mark_fields_fresh();
     } else if (fused_) {
         // Phases kinematics to forces in one sweep, timed together (Phase::fused).
         timers_.start(Phase::fused);
@@ -194,7 +195,21 @@ double Simulation::kinetic_energy() const {
     return k;
 }
 
+void Simulation::update_fields() {
+    if (!fast_.fields_stale())
+        return;
+    // σ̄ of the last step had the faces of the pairs it broke still bonded.
+    for (const BreakEvent& b : breaks_)
+        pr.bonded[b.pair] = 1;
+    fast_.update_fields(el, pr);
+    for (const BreakEvent& b : breaks_)
+        pr.bonded[b.pair] = 0;
+}
+
 double Simulation::elastic_energy() const {
+    if (fast_.occupancy_stale())
+        throw std::logic_error("Simulation::elastic_energy: el.occupancy is stale "
+                               "(set_store_fields(false)); call update_fields() first");
     double w = 0;
     for (std::size_t p = 0; p < pr.m; ++p) {
         if (!pr.active(p))

@@ -81,6 +81,17 @@ public:
     /// for runs whose outputs do not read them. Results do not depend on it.
     void set_record_work(bool on) { fast_.set_record_work(on); }
     bool record_work() const { return fast_.record_work(); }
+    /// Whether every step stores the element fields that only outputs read: σ̄ (el.sxx,
+    /// el.syy, el.sxy, el.szz) and el.occupancy (default true; the reference path always does).
+    /// With false, the fused fast path keeps them out of the stores (less memory traffic per
+    /// step), and a caller that reads them after a step calls update_fields() first (the
+    /// run driver before every output and checkpoint). Results do not depend on it.
+    void set_store_fields(bool on) { fast_.set_store_fields(on); }
+    bool store_fields() const { return fast_.store_fields(); }
+    /// Makes σ̄ and el.occupancy those of the last step, bit for bit as if they had been stored
+    /// (a no-op when they are already there). elastic_energy() needs the occupancy.
+    void update_fields();
+    bool fields_stale() const { return fast_.fields_stale(); }
     /// Vector instruction set of the fast path (VectorIsa::best by default, or the environment
     /// variable MCAFRAC_VECTOR_ISA); results do not depend on it.
     void set_vector_isa(VectorIsa isa) { fast_.set_vector_isa(isa); }
@@ -106,7 +117,8 @@ public:
     double kinetic_energy() const;
     /// Elastic energy of the many-body law (J/m): Σ_pairs ½ S (c_i+c_j)[(σ − m_p)² + τ²] +
     /// Σ_elements ½ κ_k ϑ_k², with m_p the pair's many-body part; exact for small strain while
-    /// the set of active faces is fixed (docs/model.md §8).
+    /// the set of active faces is fixed (docs/model.md §8). Reads el.occupancy: throws
+    /// std::logic_error when it is stale (set_store_fields(false) without update_fields()).
     double elastic_energy() const;
     /// Reaction on a group (after the last force computation).
     Reaction reaction(const std::string& group) const;

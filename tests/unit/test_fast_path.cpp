@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -201,6 +202,48 @@ TEST(FastPath, NotRecordingTheWorkValuesChangesNothingElse) {
     }
 }
 
+TEST(FastPath, NotStoringTheFieldsChangesNothingElse) {
+    // set_store_fields(false), as `mcafrac run` does: σ̄ and the occupancy stay out of the
+    // stores (the von Mises criterion recomputes the σ̄ it needs where an element is near the
+    // threshold), and update_fields() brings them back bit for bit, breaks included; the
+    // state and every break are the same at every step, fused or phase by phase.
+    for (const bool fused : {true, false}) {
+        Simulation on = punch(1e-3, 30e-3, 15e-3, StepPath::fast);
+        Simulation off = punch(1e-3, 30e-3, 15e-3, StepPath::fast);
+        on.set_fused(fused);
+        off.set_fused(fused);
+        off.set_store_fields(false);
+        off.set_record_work(false);
+        on.initialize();
+        off.initialize();
+        EXPECT_EQ(off.fields_stale(), fused);
+        bool breaks_while_stale = false;
+        for (int s = 1; s <= 1500; ++s) {
+            on.step();
+            off.step();
+            ASSERT_EQ(on.last_breaks().size(), off.last_breaks().size()) << s;
+            for (std::size_t k = 0; k < on.last_breaks().size(); ++k) {
+                EXPECT_EQ(on.last_breaks()[k].pair, off.last_breaks()[k].pair);
+                EXPECT_EQ(std::bit_cast<std::uint64_t>(on.last_breaks()[k].index),
+                          std::bit_cast<std::uint64_t>(off.last_breaks()[k].index));
+            }
+            breaks_while_stale = breaks_while_stale || !off.last_breaks().empty();
+            if (s % 97 == 0 || !off.last_breaks().empty()) {
+                if (fused)
+                    EXPECT_THROW(static_cast<void>(off.elastic_energy()), std::logic_error);
+                off.update_fields();
+                EXPECT_FALSE(off.fields_stale());
+                expect_bit_identical(on, off);
+                EXPECT_EQ(differing_bits(on.el.syy, off.el.syy), 0u) << s;
+                EXPECT_EQ(differing_bits(on.el.sxy, off.el.sxy), 0u) << s;
+                EXPECT_EQ(on.elastic_energy(), off.elastic_energy());
+            }
+        }
+        EXPECT_TRUE(breaks_while_stale);
+        EXPECT_GT(off.broken_pairs(), 0);
+    }
+}
+
 /// The other criteria and options take the fast path's exact branch (no bound).
 struct CriterionCase {
     const char* name;
@@ -372,16 +415,22 @@ TEST(StructuredLayout, FusedSweepOnThreadsWithRegions) {
     // pulled fast enough to break bonds; 1 and 2 threads and the phase-by-phase loops agree bit
     // for bit, and with the reference path.
     // Variant 4: 2 threads without recording the work values (the sweep's ring of work arrays
-    // per thread and the boundary blocks' own ones only).
+    // per thread and the boundary blocks' own ones only); variant 5: nor storing the fields
+    // (then brought up to date at the end).
     std::vector<Simulation> runs;
-    for (const int variant : {0, 1, 2, 3, 4}) {
+    for (const int variant : {0, 1, 2, 3, 4, 5}) {
         Simulation sim =
             punch(0.5e-3, 60e-3, 30e-3, variant == 3 ? StepPath::reference : StepPath::fast);
         sim.set_threads(variant == 0 ? 1 : 2);
         sim.set_parallel_threshold(0);
         sim.set_fused(variant != 2);
-        sim.set_record_work(variant != 4);
+        sim.set_record_work(variant < 4);
+        sim.set_store_fields(variant != 5);
         run(sim, 400);
+        if (variant == 5) {
+            EXPECT_TRUE(sim.fields_stale());
+            sim.update_fields();
+        }
         runs.push_back(std::move(sim));
     }
     EXPECT_GT(runs[0].broken_pairs(), 0);
@@ -389,6 +438,7 @@ TEST(StructuredLayout, FusedSweepOnThreadsWithRegions) {
     expect_bit_identical(runs[0], runs[2]);
     expect_bit_identical(runs[0], runs[3]);
     expect_bit_identical(runs[0], runs[4]);
+    expect_bit_identical(runs[0], runs[5]);
 }
 
 TEST(FastPath, OneThreadByDefault) {
