@@ -42,6 +42,11 @@ struct FastPath::KinArgs {
     const double *qi, *sigma;
     const std::uint8_t* bonded;
     double *dr_out, *dl_out; ///< pr.dr, pr.dl, or null (not recorded)
+    /// The committed geometry r, n is read from the store, or, with old_from_positions,
+    /// recomputed from the positions of the last commit xp, yp; it is written to the work
+    /// arrays, and to the store too with store_geom.
+    const double *xp, *yp;
+    bool old_from_positions, store_geom;
     const std::uint16_t* cls;
     const PairConstants* table;
     double w;
@@ -75,16 +80,23 @@ struct FastPath::GatherArgs {
     /// element whose faces do not all count (occupancy ≠ occ_full[degree]).
     double* occ_out;
     const double* occ_full;
-    // tensors_forces
-    const double *sigma, *tau, *nx, *ny, *r, *qi;
+    /// xp, yp = x, y (the positions of this step's commit) when set (FastPath::xp_, yp_).
+    const double *x, *y;
+    double *xp, *yp;
+    // tensors_forces (the step's r, n come from the work arrays)
+    const double *sigma, *tau, *qi;
     double *sxx, *syy, *sxy, *szz, *fx, *fy, *tq; ///< sxx … szz null: σ̄ not stored
     bool bound;
     double q_safe;
 };
 
+/// Double work arrays per slot (PairWork).
+constexpr int work_doubles = 8;
+
 /// The work arrays of one block's pairs (FastPath::work_d_, work_i_).
 struct FastPath::PairWork {
     double *dr, *dl, *wx, *sv, *tv;
+    double *rn, *nxn, *nyn; ///< the step's r, n (committed)
     std::int64_t *counts, *bonded;
 };
 
@@ -97,9 +109,10 @@ struct FastPath::WorkMap {
     int ring, base;  ///< ring slots per thread, this thread's first ring slot
     PairWork at(int block) const {
         const long s = slot[block] >= 0 ? slot[block] : base + block % ring;
-        double* x = d + s * 5 * P;
+        double* x = d + s * work_doubles * P;
         std::int64_t* y = i + s * 2 * P;
-        return {x, x + P, x + 2 * P, x + 3 * P, x + 4 * P, y, y + P};
+        return {x,         x + P,     x + 2 * P, x + 3 * P, x + 4 * P,
+                x + 5 * P, x + 6 * P, x + 7 * P, y,         y + P};
     }
 };
 
@@ -204,13 +217,30 @@ inline void kinematics_pair(const KinArgs& k, long p, bool periodic, const PairW
         dx = d.x;
         dy = d.y;
     }
-    const ops::PairMotion mo = ops::pair_motion(dx, dy, k.r[p], k.nx[p], k.ny[p], k.qi[p],
+    double r0, nx0, ny0;
+    if (k.old_from_positions) {
+        double ox = k.xp[j] - k.xp[i], oy = k.yp[j] - k.yp[i];
+        if (periodic) {
+            const Vec2 d = k.box->delta({k.xp[i], k.yp[i]}, {k.xp[j], k.yp[j]});
+            ox = d.x;
+            oy = d.y;
+        }
+        ops::pair_axis(ox, oy, r0, nx0, ny0);
+    } else {
+        r0 = k.r[p], nx0 = k.nx[p], ny0 = k.ny[p];
+    }
+    const ops::PairMotion mo = ops::pair_motion(dx, dy, r0, nx0, ny0, k.qi[p],
                                                 k.th[i] - k.th_old[i], k.th[j] - k.th_old[j]);
     w.dr[s] = mo.dr;
     w.dl[s] = mo.dl;
-    k.r[p] = mo.r_new;
-    k.nx[p] = mo.nx;
-    k.ny[p] = mo.ny;
+    w.rn[s] = mo.r_new;
+    w.nxn[s] = mo.nx;
+    w.nyn[s] = mo.ny;
+    if (k.store_geom) {
+        k.r[p] = mo.r_new;
+        k.nx[p] = mo.nx;
+        k.ny[p] = mo.ny;
+    }
     const PairConstants& c = k.table[k.cls[p]];
     w.wx[s] =
         ops::predictor_term(mo.dr, k.sigma[p], k.vol[i], k.vol[j], c.inv_c, c.cl_i, c.cl_j, k.w);
@@ -255,9 +285,9 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
         const double* __restrict toj = k.th_old + j;
         const double* __restrict vi = k.vol + i;
         const double* __restrict vj = k.vol + j;
-        double* __restrict r = k.r + p;
-        double* __restrict nx = k.nx + p;
-        double* __restrict ny = k.ny + p;
+        double* __restrict r = wk.rn + s;
+        double* __restrict nx = wk.nxn + s;
+        double* __restrict ny = wk.nyn + s;
         const double* __restrict qi = k.qi + p;
         const double* __restrict sigma = k.sigma + p;
         const std::uint8_t* __restrict bonded_in = k.bonded + p;
@@ -270,9 +300,20 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
         // bytes with doubles is much slower (GCC then picks 16-byte vectors).
         for (int t = 0; t < nb; ++t)
             bonded[t] = bonded_in[t];
-        std::memcpy(r0, r, sizeof(double) * nb);
-        std::memcpy(nx0, nx, sizeof(double) * nb);
-        std::memcpy(ny0, ny, sizeof(double) * nb);
+        if (k.old_from_positions) {
+            // The geometry of the last commit, from its positions (bit for bit what it wrote).
+            const double* __restrict pxi = k.xp + i;
+            const double* __restrict pxj = k.xp + j;
+            const double* __restrict pyi = k.yp + i;
+            const double* __restrict pyj = k.yp + j;
+#pragma omp simd
+            for (int t = 0; t < nb; ++t)
+                ops::pair_axis(pxj[t] - pxi[t], pyj[t] - pyi[t], r0[t], nx0[t], ny0[t]);
+        } else {
+            std::memcpy(r0, k.r + p, sizeof(double) * nb);
+            std::memcpy(nx0, k.nx + p, sizeof(double) * nb);
+            std::memcpy(ny0, k.ny + p, sizeof(double) * nb);
+        }
         long large = 0;
 #pragma omp simd reduction(| : large)
         for (int t = 0; t < nb; ++t) {
@@ -295,6 +336,11 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
                                      ti[t] - toi[t], tj[t] - toj[t]);
                 dl[t] = mo.dl;
             }
+        if (k.store_geom) {
+            std::memcpy(k.r + p, r, sizeof(double) * nb);
+            std::memcpy(k.nx + p, nx, sizeof(double) * nb);
+            std::memcpy(k.ny + p, ny, sizeof(double) * nb);
+        }
         if (k.dr_out) {
             std::memcpy(k.dr_out + p, dr, sizeof(double) * nb);
             std::memcpy(k.dl_out + p, dl, sizeof(double) * nb);
@@ -385,6 +431,10 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
             }
             g.th_old[e] = g.th[e];
         }
+        if (g.xp) {
+            std::memcpy(g.xp + seg.e0, g.x + seg.e0, sizeof(double) * seg.len);
+            std::memcpy(g.yp + seg.e0, g.y + seg.e0, sizeof(double) * seg.len);
+        }
         if (g.occ)
             return true;
         if (partial)
@@ -435,6 +485,10 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
             th_old[t] = th[t];
         }
     }
+    if (g.xp) {
+        std::memcpy(g.xp + seg.e0, g.x + seg.e0, sizeof(double) * seg.len);
+        std::memcpy(g.yp + seg.e0, g.y + seg.e0, sizeof(double) * seg.len);
+    }
     if (g.occ)
         return true;
     // Not stored: kept only when some face does not count (else update_fields knows it).
@@ -461,9 +515,9 @@ MCAFRAC_INLINE void face_slot(const GatherArgs& g, long p, const PairWork& wk, l
     const double* __restrict tau = g.tau + p;
     const double* __restrict sv = wk.sv + s;
     const double* __restrict tv = wk.tv + s;
-    const double* __restrict nx = g.nx + p;
-    const double* __restrict ny = g.ny + p;
-    const double* __restrict r = g.r + p;
+    const double* __restrict nx = wk.nxn + s;
+    const double* __restrict ny = wk.nyn + s;
+    const double* __restrict r = wk.rn + s;
     const double* __restrict qi = g.qi + p;
     const std::int64_t* __restrict bonded = wk.bonded + s;
     const double w = g.w, S = g.S;
@@ -499,17 +553,17 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
                 const int s = g.pair_local[p];
                 if (!ops::face_active(wk.bonded[s] != 0, g.sigma[p]))
                     continue;
-                const ops::FaceTensor t =
-                    ops::face_tensor(g.sigma[p], g.tau[p], g.nx[p], g.ny[p], w);
+                const double n_x = wk.nxn[s], n_y = wk.nyn[s];
+                const ops::FaceTensor t = ops::face_tensor(g.sigma[p], g.tau[p], n_x, n_y, w);
                 xx += t.xx;
                 yy += t.yy;
                 xy += t.xy;
                 const ops::FaceForce f =
-                    ops::face_force(g.sigma[p], wk.sv[s], g.tau[p], wk.tv[s], g.nx[p], g.ny[p], S);
+                    ops::face_force(g.sigma[p], wk.sv[s], g.tau[p], wk.tv[s], n_x, n_y, S);
                 if (code & 1u) { // e is j: −F, lever arm q_j = r − q_i
                     sx -= f.fx;
                     sy -= f.fy;
-                    sm += (g.r[p] - g.qi[p]) * f.ft;
+                    sm += (wk.rn[s] - g.qi[p]) * f.ft;
                 } else {
                     sx += f.fx;
                     sy += f.fy;
@@ -780,7 +834,9 @@ void FastPath::build(const Model& model, const ElementStore& el, const PairStore
     need_pairs_.assign(static_cast<std::size_t>(blocks_), 0);
     need_stress_.assign(static_cast<std::size_t>(blocks_), 0);
     occ_stored_.assign(element_segments_.size(), 1);
-    sigma_stale_ = occ_stale_ = false; // the stores hold the fields as given
+    sigma_stale_ = occ_stale_ = geom_lazy_ = false; // the stores hold the fields as given
+    xp_.assign(n_, 0.0);
+    yp_.assign(n_, 0.0);
 }
 
 void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
@@ -951,17 +1007,18 @@ double FastPath::run_fraction_pairs() const {
 }
 
 std::size_t FastPath::memory_bytes() const {
-    std::size_t b =
-        adj_begin_.capacity() * sizeof(int) + adj_.capacity() * sizeof(std::uint32_t) +
-        pair_class_.capacity() * sizeof(std::uint16_t) +
-        class_constants_.capacity() * sizeof(PairConstants) +
-        (inv_mass_.capacity() + inv_inertia_.capacity() + work_d_.capacity()) * sizeof(double) +
-        work_i_.capacity() * sizeof(std::int64_t) +
-        pair_segments_.capacity() * sizeof(PairSegment) +
-        element_segments_.capacity() * sizeof(ElementSegment) +
-        (indexed_pairs_.capacity() + pair_block_.capacity() + element_block_.capacity() +
-         pair_local_.capacity() + block_slot_.capacity()) *
-            sizeof(int);
+    std::size_t b = adj_begin_.capacity() * sizeof(int) + adj_.capacity() * sizeof(std::uint32_t) +
+                    pair_class_.capacity() * sizeof(std::uint16_t) +
+                    class_constants_.capacity() * sizeof(PairConstants) +
+                    (inv_mass_.capacity() + inv_inertia_.capacity() + work_d_.capacity() +
+                     xp_.capacity() + yp_.capacity()) *
+                        sizeof(double) +
+                    work_i_.capacity() * sizeof(std::int64_t) +
+                    pair_segments_.capacity() * sizeof(PairSegment) +
+                    element_segments_.capacity() * sizeof(ElementSegment) +
+                    (indexed_pairs_.capacity() + pair_block_.capacity() +
+                     element_block_.capacity() + pair_local_.capacity() + block_slot_.capacity()) *
+                        sizeof(int);
     for (const auto& t : thread_breaks_)
         b += t.capacity() * sizeof(BreakEvent);
     return b;
@@ -1022,6 +1079,10 @@ FastPath::KinArgs FastPath::kin_args(const Box& box, const Model& model, Element
             pr.bonded.data(),
             record_work_ && pr.dr.size() == m_ ? pr.dr.data() : nullptr,
             record_work_ && pr.dl.size() == m_ ? pr.dl.data() : nullptr,
+            xp_.data(),
+            yp_.data(),
+            geom_lazy_,
+            true,
             pair_class_.data(),
             class_constants_.data(),
             model.w,
@@ -1066,10 +1127,10 @@ FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRul
     g.occ_full = occ_full_;
     g.sigma = pr.sigma.data();
     g.tau = pr.tau.data();
-    g.nx = pr.nx.data();
-    g.ny = pr.ny.data();
-    g.r = pr.r.data();
     g.qi = pr.qi.data();
+    g.x = el.x.data();
+    g.y = el.y.data();
+    g.xp = g.yp = nullptr;
     g.sxx = store_sigma ? el.sxx.data() : nullptr;
     g.syy = store_sigma ? el.syy.data() : nullptr;
     g.sxy = store_sigma ? el.sxy.data() : nullptr;
@@ -1129,7 +1190,7 @@ void FastPath::prepare_work(bool fused) {
     ring_base_ = slots;
     slots += fused ? team * ring_ : 0;
     const std::size_t P = static_cast<std::size_t>(work_p_);
-    work_d_.resize(static_cast<std::size_t>(slots) * 5 * P);
+    work_d_.resize(static_cast<std::size_t>(slots) * work_doubles * P);
     work_i_.resize(static_cast<std::size_t>(slots) * 2 * P);
 }
 
@@ -1140,6 +1201,8 @@ FastPath::WorkMap FastPath::work_map(int thread) {
 
 void FastPath::kinematics(const Box& box, const Model& model, ElementStore& el, PairStore& pr) {
     prepare_work(false);
+    box_ = box;
+    update_geometry(pr); // phase by phase, the committed geometry is in the store
     const KinArgs k = kin_args(box, model, el, pr);
     const bool periodic = box.periodic_x || box.periodic_y;
     const Kernels& K = kernels(isa_index_);
@@ -1205,12 +1268,22 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
     // ring of slots per thread that is reused every 2L + 1 blocks (prepare_work), so they are
     // not written to memory.
     prepare_work(true);
-    const KinArgs k = kin_args(box, model, el, pr);
     const UpdateArgs u = update_args(model, dt, el, pr);
     // σ̄ is needed by criteria() every step unless the von Mises bound applies (which then
     // recomputes what it needs on a step with an element near the threshold).
     const bool store_sigma = store_fields_ || (rule.enabled() && !(von_mises_bound(rule) > 0));
-    const GatherArgs g = gather_args(model, &rule, el, pr, store_sigma, store_fields_);
+    GatherArgs g = gather_args(model, &rule, el, pr, store_sigma, store_fields_);
+    // The committed r, n go to the store when σ̄ does (then every reader of the store has
+    // them); else they are recomputed at the next step from the positions of this commit,
+    // xp_ = x and yp_ = y, set by the mean-stress gather once the block's last pair is done.
+    const bool store_geom = store_sigma;
+    KinArgs k = kin_args(box, model, el, pr);
+    k.store_geom = store_geom;
+    if (!store_geom) {
+        g.xp = xp_.data();
+        g.yp = yp_.data();
+    }
+    box_ = box;
     char* const hot_block = hot_block_.data();
     char* const occ_stored = occ_stored_.data();
     const bool periodic = box.periodic_x || box.periodic_y;
@@ -1331,6 +1404,20 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
     any_hot_ = hot;
     sigma_stale_ = !store_sigma;
     occ_stale_ = !store_fields_;
+    geom_lazy_ = !store_geom;
+}
+
+void FastPath::update_geometry(PairStore& pr) {
+    if (!geom_lazy_)
+        return;
+    // What the commit wrote: the plain difference in a box without periodic images (delta is
+    // then exactly that), the minimum image otherwise.
+    for (std::size_t p = 0; p < m_; ++p) {
+        const int i = pr.i[p], j = pr.j[p];
+        const Vec2 d = box_.delta({xp_[i], yp_[i]}, {xp_[j], yp_[j]});
+        ops::pair_axis(d.x, d.y, pr.r[p], pr.nx[p], pr.ny[p]);
+    }
+    geom_lazy_ = false;
 }
 
 double FastPath::von_mises_bound(const FractureRule& rule) {
@@ -1351,8 +1438,17 @@ void FastPath::element_stress(ElementStore& el, const PairStore& pr, int e0, int
             const std::uint32_t p = adj_[k] >> 1;
             if (!ops::face_active(pr.bonded[p] != 0, pr.sigma[p]))
                 continue;
-            const ops::FaceTensor t =
-                ops::face_tensor(pr.sigma[p], pr.tau[p], pr.nx[p], pr.ny[p], w);
+            double nx = 0, ny = 0;
+            if (geom_lazy_) { // the normals of the last commit, from its positions
+                const int i = pr.i[p], j = pr.j[p];
+                const Vec2 d = box_.delta({xp_[i], yp_[i]}, {xp_[j], yp_[j]});
+                double r = 0;
+                ops::pair_axis(d.x, d.y, r, nx, ny);
+            } else {
+                nx = pr.nx[p];
+                ny = pr.ny[p];
+            }
+            const ops::FaceTensor t = ops::face_tensor(pr.sigma[p], pr.tau[p], nx, ny, w);
             xx += t.xx;
             yy += t.yy;
             xy += t.xy;
@@ -1364,7 +1460,8 @@ void FastPath::element_stress(ElementStore& el, const PairStore& pr, int e0, int
     }
 }
 
-void FastPath::update_fields(ElementStore& el, const PairStore& pr) {
+void FastPath::update_fields(ElementStore& el, PairStore& pr) {
+    update_geometry(pr);
     if (sigma_stale_)
         element_stress(el, pr, 0, static_cast<int>(n_));
     if (occ_stale_) {

@@ -107,15 +107,18 @@ public:
     void set_store_fields(bool on) { store_fields_ = on; }
     bool store_fields() const { return store_fields_; }
     /// Whether σ̄ or the occupancy in the stores are not those of the last step.
-    bool fields_stale() const { return sigma_stale_ || occ_stale_; }
+    /// With false, the sweep also leaves the committed geometry pr.r, pr.nx, pr.ny out of the
+    /// store (the next step recomputes it bit for bit from the positions of the commit, kept
+    /// by the fast path) unless a criterion reads the store every step.
+    bool fields_stale() const { return sigma_stale_ || occ_stale_ || geom_lazy_; }
     bool occupancy_stale() const { return occ_stale_; }
     /// Makes σ̄ and the occupancy in the stores those of the last step, bit for bit: σ̄ is
     /// recomputed from the committed face stresses and normals, with the faces active as in the
     /// step (pr.bonded, before the breaks of the step: the caller passes pr with them undone),
     /// and the occupancy of the segments not stored is that of all faces counting.
-    void update_fields(ElementStore& el, const PairStore& pr);
+    void update_fields(ElementStore& el, PairStore& pr);
     /// The fields are in the stores (the reference path wrote them).
-    void mark_fields_fresh() { sigma_stale_ = occ_stale_ = false; }
+    void mark_fields_fresh() { sigma_stale_ = occ_stale_ = geom_lazy_ = false; }
 
     /// With true (the default), the step also stores its work values that no later step reads
     /// in pr.sigma_v, pr.tau_v, pr.dr, pr.dl and el.dvol, as the reference loops do; with false
@@ -243,8 +246,15 @@ private:
     std::vector<char> occ_stored_; ///< per element segment: occupancy stored by the sweep
     double occ_full_[7] = {};      ///< occupancy of k faces that all count (Σ w, k terms)
     std::vector<char> need_pairs_, need_stress_; ///< per block, for criteria() on stale σ̄
-    double w_ = 0;                               ///< Model::w
-    std::vector<double> zz_factor_;              ///< per material: LawConstants::zz_factor
+    /// The committed geometry is not in the store: r, n are those of the positions xp_, yp_ of
+    /// the last commit, in box_.
+    bool geom_lazy_ = false;
+    std::vector<double> xp_, yp_;
+    Box box_{};
+    /// Writes the committed geometry to the store (when it is not there).
+    void update_geometry(PairStore& pr);
+    double w_ = 0;                  ///< Model::w
+    std::vector<double> zz_factor_; ///< per material: LawConstants::zz_factor
     /// σ̄ of elements [e0, e1) from pr (faces active by pr.bonded and σ), into el.
     void element_stress(ElementStore& el, const PairStore& pr, int e0, int e1) const;
     std::vector<std::vector<BreakEvent>> thread_breaks_;

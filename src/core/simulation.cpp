@@ -47,6 +47,7 @@ Simulation::Simulation(Lattice lattice, Model model, double dt)
 }
 
 void Simulation::set_step_path(StepPath path) {
+    update_fields(); // the reference loops read the committed geometry from the store
     path_ = path;
     for (auto* v : {&pr.r_new, &pr.nx_new, &pr.ny_new}) {
         if (path == StepPath::reference) {
@@ -59,6 +60,7 @@ void Simulation::set_step_path(StepPath path) {
 }
 
 void Simulation::refresh_constants() {
+    update_fields(); // build() takes the stores as they are
     fast_.build(model_, el, pr);
 }
 
@@ -85,7 +87,7 @@ void Simulation::restore(double time, long steps, long broken_total, const Phase
     broken_total_ = broken_total;
     timers_ = timers;
     breaks_.clear();
-    refresh_constants();
+    fast_.build(model_, el, pr); // the stores are the checkpoint's
 }
 
 void Simulation::add_boundary(const BoundaryCondition& bc) {

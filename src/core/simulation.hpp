@@ -82,14 +82,18 @@ public:
     void set_record_work(bool on) { fast_.set_record_work(on); }
     bool record_work() const { return fast_.record_work(); }
     /// Whether every step stores the element fields that only outputs read: σ̄ (el.sxx,
-    /// el.syy, el.sxy, el.szz) and el.occupancy (default true; the reference path always does).
-    /// With false, the fused fast path keeps them out of the stores (less memory traffic per
-    /// step), and a caller that reads them after a step calls update_fields() first (the
-    /// run driver before every output and checkpoint). Results do not depend on it.
+    /// el.syy, el.sxy, el.szz) and el.occupancy, and the committed geometry pr.r, pr.nx, pr.ny
+    /// (default true; the reference path always does). With false, the fused fast path keeps
+    /// them out of the stores (less memory traffic per step: σ̄ stays in the caches, the
+    /// geometry is recomputed at the next step from the positions of the commit, which the
+    /// fast path keeps), and a caller that reads or writes them by hand after a step calls
+    /// update_fields() first (the run driver before every output and checkpoint; set_step_path
+    /// and refresh_constants do it themselves). Results do not depend on it.
     void set_store_fields(bool on) { fast_.set_store_fields(on); }
     bool store_fields() const { return fast_.store_fields(); }
-    /// Makes σ̄ and el.occupancy those of the last step, bit for bit as if they had been stored
-    /// (a no-op when they are already there). elastic_energy() needs the occupancy.
+    /// Makes σ̄, el.occupancy, pr.r, pr.nx and pr.ny those of the last step, bit for bit as if
+    /// they had been stored (a no-op when they are already there); the next step then reads
+    /// the geometry from the store again. elastic_energy() needs the occupancy.
     void update_fields();
     bool fields_stale() const { return fast_.fields_stale(); }
     /// Vector instruction set of the fast path (VectorIsa::best by default, or the environment
@@ -98,6 +102,7 @@ public:
     /// With false, the fast path uses its indexed (CSR) loops only, not the unit-stride runs
     /// (for tests and comparisons; the results are the same).
     void set_fast_runs(bool on) {
+        update_fields();
         fast_.set_runs(on);
         fast_.build(model_, el, pr);
     }

@@ -51,16 +51,22 @@ inline double pair_slip(double r, double r_new, double dphi, double qi, double d
     return 0.5 * (r + r_new) * dphi - (qi * dth_i + qj * dth_j);
 }
 
+/// Distance and unit normal of a pair from (dx, dy) = x_j − x_i: the geometry that a step
+/// commits (pair_motion_series), so that it can be recomputed bit for bit from the positions.
+inline void pair_axis(double dx, double dy, double& r, double& nx, double& ny) {
+    r = std::sqrt(dx * dx + dy * dy);
+    const double inv = 1.0 / r;
+    nx = dx * inv;
+    ny = dy * inv;
+}
+
 /// (dx, dy) = x_j − x_i now; r, (nx0, ny0), qi the committed geometry; dth_k = θ_k − θ_old,k.
 /// Δφ by the series only, without a branch or a call (vector loops): when `small` is false the
 /// returned dl is not the model's and the caller recomputes it with pair_motion.
 inline PairMotion pair_motion_series(double dx, double dy, double r, double nx0, double ny0,
                                      double qi, double dth_i, double dth_j) {
     PairMotion m;
-    m.r_new = std::sqrt(dx * dx + dy * dy);
-    const double inv = 1.0 / m.r_new;
-    m.nx = dx * inv;
-    m.ny = dy * inv;
+    pair_axis(dx, dy, m.r_new, m.nx, m.ny);
     // Rotation of the pair axis from the old normal to the new one.
     const double s = nx0 * m.ny - ny0 * m.nx, c = nx0 * m.nx + ny0 * m.ny;
     m.small = small_angle_ok(s, c);

@@ -229,8 +229,9 @@ TEST(FastPath, NotStoringTheFieldsChangesNothingElse) {
             }
             breaks_while_stale = breaks_while_stale || !off.last_breaks().empty();
             if (s % 97 == 0 || !off.last_breaks().empty()) {
-                if (fused)
+                if (fused) {
                     EXPECT_THROW(static_cast<void>(off.elastic_energy()), std::logic_error);
+                }
                 off.update_fields();
                 EXPECT_FALSE(off.fields_stale());
                 expect_bit_identical(on, off);
@@ -311,11 +312,23 @@ TEST(FastPath, PeriodicBoxBitIdenticalToReference) {
     run(ref, 400);
     expect_agree(fast, ref);
     expect_bit_identical(fast, ref);
+    // Without storing the fields and the geometry: the minimum image of the positions of the
+    // commit gives the committed geometry back bit for bit.
+    Simulation lazy = periodic_box(StepPath::fast);
+    lazy.set_store_fields(false);
+    run(lazy, 400);
+    EXPECT_TRUE(lazy.fields_stale());
+    lazy.update_fields();
+    expect_bit_identical(lazy, ref);
+    EXPECT_EQ(differing_bits(lazy.pr.nx, ref.pr.nx), 0u);
+    EXPECT_EQ(differing_bits(lazy.pr.ny, ref.pr.ny), 0u);
 }
 
 TEST(FastPath, SwitchingPathsMidRunChangesNothing) {
+    // b does not store the fields and the geometry while on the fast path.
     Simulation a = periodic_box(StepPath::fast);
     Simulation b = periodic_box(StepPath::fast);
+    b.set_store_fields(false);
     run(a, 100);
     run(b, 50);
     b.set_step_path(StepPath::reference);
@@ -324,7 +337,35 @@ TEST(FastPath, SwitchingPathsMidRunChangesNothing) {
     b.set_step_path(StepPath::fast);
     for (int s = 0; s < 25; ++s)
         b.step();
+    b.update_fields();
     expect_bit_identical(a, b);
+}
+
+TEST(FastPath, PositionsSetByHandWithoutStoringTheGeometry) {
+    // Positions and angles moved by hand between calls (as the verification cases do) while
+    // the committed geometry is not in the store: the next step starts from the geometry of
+    // the last commit, as on the reference path.
+    std::vector<Simulation> runs;
+    for (const bool store : {true, false}) {
+        Simulation sim = punch(1e-3, 30e-3, 15e-3, StepPath::fast);
+        sim.set_store_fields(store);
+        sim.initialize();
+        for (int s = 0; s < 300; ++s) {
+            sim.step();
+            if (s % 50 == 0)
+                for (std::size_t e = 0; e < sim.el.n; e += 3) {
+                    sim.el.x[e] += 1e-9;
+                    sim.el.theta[e] -= 1e-7;
+                }
+            if (s % 70 == 0)
+                sim.compute_forces();
+        }
+        sim.update_fields();
+        runs.push_back(std::move(sim));
+    }
+    EXPECT_GT(runs[0].broken_pairs(), 0);
+    expect_bit_identical(runs[0], runs[1]);
+    EXPECT_EQ(differing_bits(runs[0].pr.nx, runs[1].pr.nx), 0u);
 }
 
 // ---- The structured layout (runs), the fused sweep and the vector instruction sets ----

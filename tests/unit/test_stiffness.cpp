@@ -77,6 +77,7 @@ TEST(Stiffness, SameLawAsExplicitStep) {
             }
             qs::StaticModel model(sim);
             sim.compute_forces();
+            sim.update_fields(); // the Experiment's steps do not store σ̄ (setup.cpp)
             const qs::Face want =
                 cut == stick ? qs::Face::stick : (cut == slip ? qs::Face::slip : qs::Face::open);
             for (std::size_t p = 0; p < sim.pr.m; ++p)
