@@ -56,7 +56,7 @@ struct FastPath::KinArgs {
 
 struct FastPath::UpdateArgs {
     const int *pi, *pj;
-    const double *a, *eta;
+    const double* eta; ///< a comes from the element work arrays
     double *sigma, *tau, *qi;
     double *sv_out, *tv_out; ///< pr.sigma_v, pr.tau_v, or null (not recorded)
     const std::uint16_t* cls;
@@ -75,7 +75,7 @@ struct FastPath::GatherArgs {
     const int *pj, *pair_local;
     // mean_stress
     const double* th;
-    double *th_old, *vol, *dvol, *a, *occ; ///< dvol: el.dvol, or null (not recorded)
+    double *th_old, *vol, *dvol, *a, *occ; ///< dvol, a: el.dvol, el.a, or null (not recorded)
     /// occ null (fields not stored): the occupancy goes to occ_out only for a segment with an
     /// element whose faces do not all count (occupancy ≠ occ_full[degree]).
     double* occ_out;
@@ -92,18 +92,24 @@ struct FastPath::GatherArgs {
 
 /// Double work arrays per slot (PairWork).
 constexpr int work_doubles = 8;
+/// Elements per block of the fused sweep (segments never cross a block boundary).
+constexpr int block_elements = 256;
 
 /// The work arrays of one block's pairs (FastPath::work_d_, work_i_).
 struct FastPath::PairWork {
     double *dr, *dl, *wx, *sv, *tv;
     double *rn, *nxn, *nyn; ///< the step's r, n (committed)
     std::int64_t *counts, *bonded;
+    /// a = λ_eff Δϑ of the elements of the block (block_elements entries, element e at
+    /// e mod block_elements): written by the mean-stress gather, read by the pair update.
+    double* a;
 };
 
 /// Where the work arrays of each block are, for one thread.
 struct FastPath::WorkMap {
     double* d;
     std::int64_t* i;
+    double* e;       ///< the element work arrays (block_elements per slot)
     long P;          ///< entries per array and slot
     const int* slot; ///< block_slot_
     int ring, base;  ///< ring slots per thread, this thread's first ring slot
@@ -111,8 +117,17 @@ struct FastPath::WorkMap {
         const long s = slot[block] >= 0 ? slot[block] : base + block % ring;
         double* x = d + s * work_doubles * P;
         std::int64_t* y = i + s * 2 * P;
-        return {x,         x + P,     x + 2 * P, x + 3 * P, x + 4 * P,
-                x + 5 * P, x + 6 * P, x + 7 * P, y,         y + P};
+        return {x,
+                x + P,
+                x + 2 * P,
+                x + 3 * P,
+                x + 4 * P,
+                x + 5 * P,
+                x + 6 * P,
+                x + 7 * P,
+                y,
+                y + P,
+                e + s * block_elements};
     }
 };
 
@@ -142,8 +157,6 @@ long count(std::size_t n) {
 
 /// Longest indexed pair segment.
 constexpr int max_segment = 1024;
-/// Elements per block of the fused sweep (segments never cross a block boundary).
-constexpr int block_elements = 256;
 /// Shortest run worth a vector loop; shorter ones join indexed segments.
 constexpr int min_run = 8;
 
@@ -349,12 +362,13 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
 }
 
 /// Pair stress update of a run; the viscosity is `eta_run` or, with PerPair, per pair.
+/// Pairs t0 .. t1 − 1 of the run; a of their i at ai[t − t0], of their j at aj[t].
 template <bool PerPair>
-MCAFRAC_INLINE void update_run(const UpdateArgs& u, const PairSegment& seg, const PairWork& wk) {
+MCAFRAC_INLINE void update_run(const UpdateArgs& u, const PairSegment& seg, const PairWork& wk,
+                               const double* __restrict ai, const double* __restrict aj, int t0,
+                               int t1) {
     const double vs = u.visc_scale, mu = u.friction, eta_run = seg.eta;
     const long p = seg.p0, s = seg.w;
-    const double* __restrict ai = u.a + seg.i0;
-    const double* __restrict aj = u.a + seg.j0;
     const double* __restrict dr = wk.dr + s;
     const double* __restrict dl = wk.dl + s;
     const double* __restrict eta = u.eta + p;
@@ -366,9 +380,14 @@ MCAFRAC_INLINE void update_run(const UpdateArgs& u, const PairSegment& seg, cons
     double* __restrict qi = u.qi + p;
     const PairConstants c = u.table[seg.cls];
 #pragma omp simd
-    for (int t = 0; t < seg.len; ++t)
-        ops::pair_stress_update(dr[t], dl[t], ai[t], aj[t], c, PerPair ? eta[t] : eta_run, vs, mu,
-                                bonded[t] != 0, sigma[t], tau[t], sv[t], tv[t], qi[t]);
+    for (int t = t0; t < t1; ++t)
+        ops::pair_stress_update(dr[t], dl[t], ai[t - t0], aj[t], c, PerPair ? eta[t] : eta_run, vs,
+                                mu, bonded[t] != 0, sigma[t], tau[t], sv[t], tv[t], qi[t]);
+}
+
+/// a of element e (the element work arrays of its block).
+MCAFRAC_INLINE double element_a(const WorkMap& wm, int e) {
+    return wm.at(e / block_elements).a[e % block_elements];
 }
 
 /// Pair stress update of a segment.
@@ -378,9 +397,10 @@ MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg, con
         const double vs = u.visc_scale, mu = u.friction;
         for (long q = seg.p0; q < seg.p0 + seg.len; ++q) {
             const long p = u.indexed[q], s = seg.w + (q - seg.p0);
-            ops::pair_stress_update(wk.dr[s], wk.dl[s], u.a[u.pi[p]], u.a[u.pj[p]],
-                                    u.table[u.cls[p]], u.eta[p], vs, mu, wk.bonded[s] != 0,
-                                    u.sigma[p], u.tau[p], wk.sv[s], wk.tv[s], u.qi[p]);
+            ops::pair_stress_update(wk.dr[s], wk.dl[s], element_a(wm, u.pi[p]),
+                                    element_a(wm, u.pj[p]), u.table[u.cls[p]], u.eta[p], vs, mu,
+                                    wk.bonded[s] != 0, u.sigma[p], u.tau[p], wk.sv[s], wk.tv[s],
+                                    u.qi[p]);
             if (u.sv_out) {
                 u.sv_out[p] = wk.sv[s];
                 u.tv_out[p] = wk.tv[s];
@@ -388,10 +408,19 @@ MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg, con
         }
         return;
     }
-    if (seg.eta_uniform)
-        update_run<false>(u, seg, wk);
-    else
-        update_run<true>(u, seg, wk);
+    // The j are in the pairs' block; the i may continue into the next element block at c.
+    const int bi = seg.i0 / block_elements;
+    const int c = std::min(seg.len, (bi + 1) * block_elements - seg.i0);
+    const double* aj = wk.a + (seg.j0 - seg.block * block_elements);
+    const double* ai = wm.at(bi).a + (seg.i0 - bi * block_elements);
+    const double* ai2 = c < seg.len ? wm.at(bi + 1).a : ai; // from pair c on
+    if (seg.eta_uniform) {
+        update_run<false>(u, seg, wk, ai, aj, 0, c);
+        update_run<false>(u, seg, wk, ai2, aj, c, seg.len);
+    } else {
+        update_run<true>(u, seg, wk, ai, aj, 0, c);
+        update_run<true>(u, seg, wk, ai2, aj, c, seg.len);
+    }
     if (u.sv_out) {
         std::memcpy(u.sv_out + seg.p0, wk.sv + seg.w, sizeof(double) * seg.len);
         std::memcpy(u.tv_out + seg.p0, wk.tv + seg.w, sizeof(double) * seg.len);
@@ -419,9 +448,12 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
                 }
             }
             double dvol;
-            ops::predictor_element(sum, o, l, g.vol[e], dvol, g.a[e]);
+            double& a = wm.at(static_cast<int>(e / block_elements)).a[e % block_elements];
+            ops::predictor_element(sum, o, l, g.vol[e], dvol, a);
             if (g.dvol)
                 g.dvol[e] = dvol;
+            if (g.a)
+                g.a[e] = a;
             if (g.occ) {
                 g.occ[e] = o;
             } else {
@@ -456,7 +488,7 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
         double* __restrict th_old = g.th_old + e0;
         double* __restrict vol = g.vol + e0;
         double* __restrict dvol = g.dvol ? g.dvol + e0 : unused;
-        double* __restrict a = g.a + e0;
+        double* __restrict a = wm.at(block).a + (e0 - block * block_elements);
         double* __restrict occ = g.occ ? g.occ + e0 : occ_tmp + t0;
         const double* __restrict wx[6];
         const std::int64_t* __restrict cnt[6];
@@ -485,6 +517,9 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
             th_old[t] = th[t];
         }
     }
+    if (g.a)
+        std::memcpy(g.a + seg.e0, wm.at(block).a + (seg.e0 - block * block_elements),
+                    sizeof(double) * seg.len);
     if (g.xp) {
         std::memcpy(g.xp + seg.e0, g.x + seg.e0, sizeof(double) * seg.len);
         std::memcpy(g.yp + seg.e0, g.y + seg.e0, sizeof(double) * seg.len);
@@ -1014,6 +1049,7 @@ std::size_t FastPath::memory_bytes() const {
                      xp_.capacity() + yp_.capacity()) *
                         sizeof(double) +
                     work_i_.capacity() * sizeof(std::int64_t) +
+                    work_e_.capacity() * sizeof(double) +
                     pair_segments_.capacity() * sizeof(PairSegment) +
                     element_segments_.capacity() * sizeof(ElementSegment) +
                     (indexed_pairs_.capacity() + pair_block_.capacity() +
@@ -1090,12 +1126,12 @@ FastPath::KinArgs FastPath::kin_args(const Box& box, const Model& model, Element
             indexed_pairs_.data()};
 }
 
-FastPath::UpdateArgs FastPath::update_args(const Model& model, double dt, const ElementStore& el,
+FastPath::UpdateArgs FastPath::update_args(const Model& model, double dt, const ElementStore&,
                                            PairStore& pr) {
     // σ_v and τ_v go to the pair store too only when recorded.
     const bool record = record_work_ && pr.sigma_v.size() == m_ && pr.tau_v.size() == m_;
     UpdateArgs u{};
-    u.pi = pr.i.data(), u.pj = pr.j.data(), u.a = el.a.data(), u.eta = pr.eta.data();
+    u.pi = pr.i.data(), u.pj = pr.j.data(), u.eta = pr.eta.data();
     u.sigma = pr.sigma.data(), u.tau = pr.tau.data(), u.qi = pr.qi.data();
     u.sv_out = record ? pr.sigma_v.data() : nullptr;
     u.tv_out = record ? pr.tau_v.data() : nullptr;
@@ -1121,7 +1157,7 @@ FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRul
     g.th_old = el.theta_old.data();
     g.vol = el.vol.data();
     g.dvol = record_work_ && el.dvol.size() == n_ ? el.dvol.data() : nullptr;
-    g.a = el.a.data();
+    g.a = record_work_ && el.a.size() == n_ ? el.a.data() : nullptr;
     g.occ = store_occ ? el.occupancy.data() : nullptr;
     g.occ_out = el.occupancy.data();
     g.occ_full = occ_full_;
@@ -1192,11 +1228,17 @@ void FastPath::prepare_work(bool fused) {
     const std::size_t P = static_cast<std::size_t>(work_p_);
     work_d_.resize(static_cast<std::size_t>(slots) * work_doubles * P);
     work_i_.resize(static_cast<std::size_t>(slots) * 2 * P);
+    work_e_.resize(static_cast<std::size_t>(slots) * block_elements);
 }
 
 FastPath::WorkMap FastPath::work_map(int thread) {
-    return {work_d_.data(),     work_i_.data(), work_p_,
-            block_slot_.data(), ring_,          ring_base_ + thread * ring_};
+    return {work_d_.data(),
+            work_i_.data(),
+            work_e_.data(),
+            work_p_,
+            block_slot_.data(),
+            ring_,
+            ring_base_ + thread * ring_};
 }
 
 void FastPath::kinematics(const Box& box, const Model& model, ElementStore& el, PairStore& pr) {

@@ -235,6 +235,7 @@ private:
     int work_p_ = 0;
     std::vector<double> work_d_;       ///< per slot: Δr, Δl, w·X, σ_v, τ_v (work_p_ each)
     std::vector<std::int64_t> work_i_; ///< per slot: counts, bonded (work_p_ each)
+    std::vector<double> work_e_;       ///< per slot: a of the block's elements
     std::vector<int> block_slot_;      ///< own slot of a block, or −1: the thread's ring
     int ring_ = 1, ring_base_ = 0;     ///< ring slots per thread; first ring slot
     int work_key_[3] = {-1, -1, -1};   ///< layout made for (fused, threads, regions)
