@@ -20,10 +20,15 @@
 //    and sweep() runs these four in one pass over blocks of elements, each block's phases lagged
 //    behind the kinematics just enough for their inputs to be final, so that the data of a step
 //    is read from memory about once (the default; Simulation::set_fused);
-//  - the pairs' per-step work values (Δr, Δl, predictor terms, bonded flags, σ_v, τ_v) are not
-//    kept in the pair store: the sweep holds them in a small ring of block-sized work arrays
-//    per thread, reused as it goes, so that they are never written to memory (σ_v and τ_v are
-//    copied to the stores, with Δr, Δl and Δϑ, only when set_record_work is on, the default);
+//  - the pairs' per-step work values (Δr, Δl, predictor terms, bonded flags, the step's r, n,
+//    σ_v, τ_v) and the elements' a are not kept in the stores: the sweep holds them in a small
+//    ring of block-sized work arrays per thread, reused as it goes, so that they are never
+//    written to memory (σ_v and τ_v are copied to the stores, with Δr, Δl, Δϑ and a, only when
+//    set_record_work is on, the default);
+//  - with set_store_fields(false), σ̄, the occupancy and the committed r, n are not written to
+//    the stores either (update_fields() recomputes them bit for bit when asked): the next step
+//    recomputes the old r, n from the positions of the commit (xp_, yp_, 16 B per element
+//    instead of 48 B per pair);
 //  - with the von Mises criterion the gather also checks q = σ_eq² per element: q of the pair
 //    tensor is at most the mean of its elements' q, so pairs well below the threshold (all of
 //    them when no element is near it) are skipped without changing the list of breaks;
@@ -121,8 +126,8 @@ public:
     void mark_fields_fresh() { sigma_stale_ = occ_stale_ = geom_lazy_ = false; }
 
     /// With true (the default), the step also stores its work values that no later step reads
-    /// in pr.sigma_v, pr.tau_v, pr.dr, pr.dl and el.dvol, as the reference loops do; with false
-    /// these arrays are left alone and the values live only in the fast path's block work
+    /// in pr.sigma_v, pr.tau_v, pr.dr, pr.dl, el.dvol and el.a, as the reference loops do; with
+    /// false these arrays are left alone and the values live only in the fast path's block work
     /// arrays (less memory traffic per step).
     void set_record_work(bool on) { record_work_ = on; }
     bool record_work() const { return record_work_; }

@@ -75,7 +75,7 @@ public:
     void set_fused(bool fused) { fused_ = fused; }
     bool fused() const { return fused_; }
     /// Whether the fast path stores the step's work values that no later step reads: the
-    /// viscous face stresses pr.sigma_v, pr.tau_v, the increments pr.dr, pr.dl and el.dvol
+    /// viscous face stresses pr.sigma_v, pr.tau_v, the increments pr.dr, pr.dl, el.dvol and el.a
     /// (default true; the reference path always does). With false it keeps them in its block
     /// work arrays only, which saves memory traffic, and those arrays keep their old values:
     /// for runs whose outputs do not read them. Results do not depend on it.

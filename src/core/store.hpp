@@ -30,7 +30,9 @@ struct ElementStore {
     // Forces (recomputed every step).
     std::vector<double> fx, fy; ///< force (N/m)
     std::vector<double> torque; ///< torque (N·m/m)
-    // Mean-stress predictor work arrays (shared note §5.3).
+    // Mean-stress predictor work arrays (shared note §5.3). dvol and a are not filled by the
+    // fast path when Simulation::set_record_work(false), occupancy (and σ̄ below) not always
+    // when Simulation::set_store_fields(false): Simulation::update_fields() brings it up to date.
     std::vector<double> dvol;      ///< Δϑ: in-plane volumetric strain increment of this step
     std::vector<double> occupancy; ///< o: Σ S R/V over active faces (2 when complete)
     std::vector<double> a;         ///< λ_eff Δϑ, the many-body stress increment (Pa)
@@ -45,7 +47,8 @@ struct ElementStore {
 struct PairStore {
     std::size_t m = 0;
     std::vector<int> i, j;
-    // Committed geometry.
+    // Committed geometry (not written by the fast path when Simulation::set_store_fields(false):
+    // Simulation::update_fields() brings it up to date).
     std::vector<double> r;      ///< centre distance (m)
     std::vector<double> nx, ny; ///< unit normal from i to j
     std::vector<double> qi;     ///< lever arm of i, q_i = R_i(1+ε_i) (m); q_j = r − q_i
