@@ -91,12 +91,14 @@ struct FastPath::GatherArgs {
 };
 
 /// Double work arrays per slot (PairWork).
-constexpr int work_doubles = 8;
+constexpr int work_doubles = 6;
 /// Elements per block of the fused sweep (segments never cross a block boundary).
 constexpr int block_elements = 256;
 
 /// The work arrays of one block's pairs (FastPath::work_d_, work_i_).
 struct FastPath::PairWork {
+    /// σ_v, τ_v share the arrays of Δr, Δl: the pair update reads Δr, Δl of a pair and writes
+    /// its σ_v, τ_v in their place (no later item reads Δr, Δl), which keeps the ring small.
     double *dr, *dl, *wx, *sv, *tv;
     double *rn, *nxn, *nyn; ///< the step's r, n (committed)
     std::int64_t *counts, *bonded;
@@ -117,14 +119,15 @@ struct FastPath::WorkMap {
         const long s = slot[block] >= 0 ? slot[block] : base + block % ring;
         double* x = d + s * work_doubles * P;
         std::int64_t* y = i + s * 2 * P;
+        // dr, dl, wx, sv (= dr), tv (= dl), rn, nxn, nyn, counts, bonded, a
         return {x,
                 x + P,
                 x + 2 * P,
+                x,
+                x + P,
                 x + 3 * P,
                 x + 4 * P,
                 x + 5 * P,
-                x + 6 * P,
-                x + 7 * P,
                 y,
                 y + P,
                 e + s * block_elements};
@@ -369,20 +372,20 @@ MCAFRAC_INLINE void update_run(const UpdateArgs& u, const PairSegment& seg, cons
                                int t1) {
     const double vs = u.visc_scale, mu = u.friction, eta_run = seg.eta;
     const long p = seg.p0, s = seg.w;
-    const double* __restrict dr = wk.dr + s;
-    const double* __restrict dl = wk.dl + s;
+    // Δr, Δl in, σ_v, τ_v out, in place (one pointer each: wk.sv == wk.dr, wk.tv == wk.dl).
+    double* __restrict dr_sv = wk.dr + s;
+    double* __restrict dl_tv = wk.dl + s;
     const double* __restrict eta = u.eta + p;
     const std::int64_t* __restrict bonded = wk.bonded + s;
     double* __restrict sigma = u.sigma + p;
     double* __restrict tau = u.tau + p;
-    double* __restrict sv = wk.sv + s;
-    double* __restrict tv = wk.tv + s;
     double* __restrict qi = u.qi + p;
     const PairConstants c = u.table[seg.cls];
 #pragma omp simd
     for (int t = t0; t < t1; ++t)
-        ops::pair_stress_update(dr[t], dl[t], ai[t - t0], aj[t], c, PerPair ? eta[t] : eta_run, vs,
-                                mu, bonded[t] != 0, sigma[t], tau[t], sv[t], tv[t], qi[t]);
+        ops::pair_stress_update(dr_sv[t], dl_tv[t], ai[t - t0], aj[t], c,
+                                PerPair ? eta[t] : eta_run, vs, mu, bonded[t] != 0, sigma[t],
+                                tau[t], dr_sv[t], dl_tv[t], qi[t]);
 }
 
 /// a of element e (the element work arrays of its block).

@@ -238,7 +238,8 @@ private:
     // sweep, and every block phase by phase, have a slot of their own (block_slot_ ≥ 0).
     std::vector<int> pair_local_; ///< each pair's offset in its block's work arrays
     int work_p_ = 0;
-    std::vector<double> work_d_;       ///< per slot: Δr, Δl, w·X, σ_v, τ_v (work_p_ each)
+    std::vector<double>
+        work_d_; ///< per slot: Δr (then σ_v), Δl (then τ_v), w·X, r, n (work_p_ each)
     std::vector<std::int64_t> work_i_; ///< per slot: counts, bonded (work_p_ each)
     std::vector<double> work_e_;       ///< per slot: a of the block's elements
     std::vector<int> block_slot_;      ///< own slot of a block, or −1: the thread's ring
