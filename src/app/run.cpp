@@ -90,8 +90,9 @@ int run_from(const Config& cfg_in, const RunOptions& opt, Checkpoint* ck) {
     PvdSeries element_series((dir / "elements.pvd").string());
     PvdSeries pair_series((dir / "pairs.pvd").string());
     int frame = 0;
-    // The steps do not store σ̄ and the occupancy (setup.cpp: set_store_fields(false)); every
-    // output that reads them and the checkpoint bring them up to date first.
+    // The steps do not store σ̄, the occupancy and the committed geometry r, n (setup.cpp:
+    // set_store_fields(false)); every output that reads them and the checkpoint bring them up
+    // to date first (Simulation::update_fields, a no-op when they are).
     auto snapshot = [&]() {
         sim.update_fields();
         write_frame(opt.out_dir, sim, sim.time(), cfg.output.pairs, frame, element_series,

@@ -152,8 +152,8 @@ Experiment build_experiment(const Config& cfg, bool force) {
     // No output of a run reads the step's work values pr.sigma_v, pr.tau_v, pr.dr, pr.dl or
     // el.dvol: the fast path need not store them (docs/performance.md).
     sim.set_record_work(false);
-    // σ̄ and the occupancy are read by the outputs only: the run driver asks for them
-    // (Simulation::update_fields) at the steps that write one.
+    // σ̄, the occupancy and the committed r, n are read by the outputs only: the run driver
+    // asks for them (Simulation::update_fields) at the steps that write one.
     sim.set_store_fields(false);
 
     // Fracture: one criterion, strengths scaled by the mesh-dependent factor (d0/d)^λ.
