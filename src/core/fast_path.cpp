@@ -42,6 +42,11 @@ struct FastPath::KinArgs {
     const double *qi, *sigma;
     const std::uint8_t* bonded;
     double *dr_out, *dl_out; ///< pr.dr, pr.dl, or null (not recorded)
+    /// The committed geometry r, n is read from the store, or, with old_from_positions,
+    /// recomputed from the positions of the last commit xp, yp; it is written to the work
+    /// arrays, and to the store too with store_geom.
+    const double *xp, *yp;
+    bool old_from_positions, store_geom;
     const std::uint16_t* cls;
     const PairConstants* table;
     double w;
@@ -51,7 +56,7 @@ struct FastPath::KinArgs {
 
 struct FastPath::UpdateArgs {
     const int *pi, *pj;
-    const double *a, *eta;
+    const double* eta; ///< a comes from the element work arrays
     double *sigma, *tau, *qi;
     double *sv_out, *tv_out; ///< pr.sigma_v, pr.tau_v, or null (not recorded)
     const std::uint16_t* cls;
@@ -70,32 +75,62 @@ struct FastPath::GatherArgs {
     const int *pj, *pair_local;
     // mean_stress
     const double* th;
-    double *th_old, *vol, *dvol, *a, *occ; ///< dvol: el.dvol, or null (not recorded)
-    // tensors_forces
-    const double *sigma, *tau, *nx, *ny, *r, *qi;
-    double *sxx, *syy, *sxy, *szz, *fx, *fy, *tq;
+    double *th_old, *vol, *dvol, *a, *occ; ///< dvol, a: el.dvol, el.a, or null (not recorded)
+    /// occ null (fields not stored): the occupancy goes to occ_out only for a segment with an
+    /// element whose faces do not all count (occupancy ≠ occ_full[degree]).
+    double* occ_out;
+    const double* occ_full;
+    /// xp, yp = x, y (the positions of this step's commit) when set (FastPath::xp_, yp_).
+    const double *x, *y;
+    double *xp, *yp;
+    // tensors_forces (the step's r, n come from the work arrays)
+    const double *sigma, *tau, *qi;
+    double *sxx, *syy, *sxy, *szz, *fx, *fy, *tq; ///< sxx … szz null: σ̄ not stored
     bool bound;
     double q_safe;
 };
 
+/// Double work arrays per slot (PairWork).
+constexpr int work_doubles = 6;
+/// Elements per block of the fused sweep (segments never cross a block boundary).
+constexpr int block_elements = 256;
+
 /// The work arrays of one block's pairs (FastPath::work_d_, work_i_).
 struct FastPath::PairWork {
+    /// σ_v, τ_v share the arrays of Δr, Δl: the pair update reads Δr, Δl of a pair and writes
+    /// its σ_v, τ_v in their place (no later item reads Δr, Δl), which keeps the ring small.
     double *dr, *dl, *wx, *sv, *tv;
+    double *rn, *nxn, *nyn; ///< the step's r, n (committed)
     std::int64_t *counts, *bonded;
+    /// a = λ_eff Δϑ of the elements of the block (block_elements entries, element e at
+    /// e mod block_elements): written by the mean-stress gather, read by the pair update.
+    double* a;
 };
 
 /// Where the work arrays of each block are, for one thread.
 struct FastPath::WorkMap {
     double* d;
     std::int64_t* i;
+    double* e;       ///< the element work arrays (block_elements per slot)
     long P;          ///< entries per array and slot
     const int* slot; ///< block_slot_
     int ring, base;  ///< ring slots per thread, this thread's first ring slot
     PairWork at(int block) const {
         const long s = slot[block] >= 0 ? slot[block] : base + block % ring;
-        double* x = d + s * 5 * P;
+        double* x = d + s * work_doubles * P;
         std::int64_t* y = i + s * 2 * P;
-        return {x, x + P, x + 2 * P, x + 3 * P, x + 4 * P, y, y + P};
+        // dr, dl, wx, sv (= dr), tv (= dl), rn, nxn, nyn, counts, bonded, a
+        return {x,
+                x + P,
+                x + 2 * P,
+                x,
+                x + P,
+                x + 3 * P,
+                x + 4 * P,
+                x + 5 * P,
+                y,
+                y + P,
+                e + s * block_elements};
     }
 };
 
@@ -125,8 +160,6 @@ long count(std::size_t n) {
 
 /// Longest indexed pair segment.
 constexpr int max_segment = 1024;
-/// Elements per block of the fused sweep (segments never cross a block boundary).
-constexpr int block_elements = 256;
 /// Shortest run worth a vector loop; shorter ones join indexed segments.
 constexpr int min_run = 8;
 
@@ -200,13 +233,30 @@ inline void kinematics_pair(const KinArgs& k, long p, bool periodic, const PairW
         dx = d.x;
         dy = d.y;
     }
-    const ops::PairMotion mo = ops::pair_motion(dx, dy, k.r[p], k.nx[p], k.ny[p], k.qi[p],
+    double r0, nx0, ny0;
+    if (k.old_from_positions) {
+        double ox = k.xp[j] - k.xp[i], oy = k.yp[j] - k.yp[i];
+        if (periodic) {
+            const Vec2 d = k.box->delta({k.xp[i], k.yp[i]}, {k.xp[j], k.yp[j]});
+            ox = d.x;
+            oy = d.y;
+        }
+        ops::pair_axis(ox, oy, r0, nx0, ny0);
+    } else {
+        r0 = k.r[p], nx0 = k.nx[p], ny0 = k.ny[p];
+    }
+    const ops::PairMotion mo = ops::pair_motion(dx, dy, r0, nx0, ny0, k.qi[p],
                                                 k.th[i] - k.th_old[i], k.th[j] - k.th_old[j]);
     w.dr[s] = mo.dr;
     w.dl[s] = mo.dl;
-    k.r[p] = mo.r_new;
-    k.nx[p] = mo.nx;
-    k.ny[p] = mo.ny;
+    w.rn[s] = mo.r_new;
+    w.nxn[s] = mo.nx;
+    w.nyn[s] = mo.ny;
+    if (k.store_geom) {
+        k.r[p] = mo.r_new;
+        k.nx[p] = mo.nx;
+        k.ny[p] = mo.ny;
+    }
     const PairConstants& c = k.table[k.cls[p]];
     w.wx[s] =
         ops::predictor_term(mo.dr, k.sigma[p], k.vol[i], k.vol[j], c.inv_c, c.cl_i, c.cl_j, k.w);
@@ -251,9 +301,9 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
         const double* __restrict toj = k.th_old + j;
         const double* __restrict vi = k.vol + i;
         const double* __restrict vj = k.vol + j;
-        double* __restrict r = k.r + p;
-        double* __restrict nx = k.nx + p;
-        double* __restrict ny = k.ny + p;
+        double* __restrict r = wk.rn + s;
+        double* __restrict nx = wk.nxn + s;
+        double* __restrict ny = wk.nyn + s;
         const double* __restrict qi = k.qi + p;
         const double* __restrict sigma = k.sigma + p;
         const std::uint8_t* __restrict bonded_in = k.bonded + p;
@@ -266,9 +316,20 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
         // bytes with doubles is much slower (GCC then picks 16-byte vectors).
         for (int t = 0; t < nb; ++t)
             bonded[t] = bonded_in[t];
-        std::memcpy(r0, r, sizeof(double) * nb);
-        std::memcpy(nx0, nx, sizeof(double) * nb);
-        std::memcpy(ny0, ny, sizeof(double) * nb);
+        if (k.old_from_positions) {
+            // The geometry of the last commit, from its positions (bit for bit what it wrote).
+            const double* __restrict pxi = k.xp + i;
+            const double* __restrict pxj = k.xp + j;
+            const double* __restrict pyi = k.yp + i;
+            const double* __restrict pyj = k.yp + j;
+#pragma omp simd
+            for (int t = 0; t < nb; ++t)
+                ops::pair_axis(pxj[t] - pxi[t], pyj[t] - pyi[t], r0[t], nx0[t], ny0[t]);
+        } else {
+            std::memcpy(r0, k.r + p, sizeof(double) * nb);
+            std::memcpy(nx0, k.nx + p, sizeof(double) * nb);
+            std::memcpy(ny0, k.ny + p, sizeof(double) * nb);
+        }
         long large = 0;
 #pragma omp simd reduction(| : large)
         for (int t = 0; t < nb; ++t) {
@@ -291,6 +352,11 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
                                      ti[t] - toi[t], tj[t] - toj[t]);
                 dl[t] = mo.dl;
             }
+        if (k.store_geom) {
+            std::memcpy(k.r + p, r, sizeof(double) * nb);
+            std::memcpy(k.nx + p, nx, sizeof(double) * nb);
+            std::memcpy(k.ny + p, ny, sizeof(double) * nb);
+        }
         if (k.dr_out) {
             std::memcpy(k.dr_out + p, dr, sizeof(double) * nb);
             std::memcpy(k.dl_out + p, dl, sizeof(double) * nb);
@@ -299,26 +365,32 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
 }
 
 /// Pair stress update of a run; the viscosity is `eta_run` or, with PerPair, per pair.
+/// Pairs t0 .. t1 − 1 of the run; a of their i at ai[t − t0], of their j at aj[t].
 template <bool PerPair>
-MCAFRAC_INLINE void update_run(const UpdateArgs& u, const PairSegment& seg, const PairWork& wk) {
+MCAFRAC_INLINE void update_run(const UpdateArgs& u, const PairSegment& seg, const PairWork& wk,
+                               const double* __restrict ai, const double* __restrict aj, int t0,
+                               int t1) {
     const double vs = u.visc_scale, mu = u.friction, eta_run = seg.eta;
     const long p = seg.p0, s = seg.w;
-    const double* __restrict ai = u.a + seg.i0;
-    const double* __restrict aj = u.a + seg.j0;
-    const double* __restrict dr = wk.dr + s;
-    const double* __restrict dl = wk.dl + s;
+    // Δr, Δl in, σ_v, τ_v out, in place (one pointer each: wk.sv == wk.dr, wk.tv == wk.dl).
+    double* __restrict dr_sv = wk.dr + s;
+    double* __restrict dl_tv = wk.dl + s;
     const double* __restrict eta = u.eta + p;
     const std::int64_t* __restrict bonded = wk.bonded + s;
     double* __restrict sigma = u.sigma + p;
     double* __restrict tau = u.tau + p;
-    double* __restrict sv = wk.sv + s;
-    double* __restrict tv = wk.tv + s;
     double* __restrict qi = u.qi + p;
     const PairConstants c = u.table[seg.cls];
 #pragma omp simd
-    for (int t = 0; t < seg.len; ++t)
-        ops::pair_stress_update(dr[t], dl[t], ai[t], aj[t], c, PerPair ? eta[t] : eta_run, vs, mu,
-                                bonded[t] != 0, sigma[t], tau[t], sv[t], tv[t], qi[t]);
+    for (int t = t0; t < t1; ++t)
+        ops::pair_stress_update(dr_sv[t], dl_tv[t], ai[t - t0], aj[t], c,
+                                PerPair ? eta[t] : eta_run, vs, mu, bonded[t] != 0, sigma[t],
+                                tau[t], dr_sv[t], dl_tv[t], qi[t]);
+}
+
+/// a of element e (the element work arrays of its block).
+MCAFRAC_INLINE double element_a(const WorkMap& wm, int e) {
+    return wm.at(e / block_elements).a[e % block_elements];
 }
 
 /// Pair stress update of a segment.
@@ -328,9 +400,10 @@ MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg, con
         const double vs = u.visc_scale, mu = u.friction;
         for (long q = seg.p0; q < seg.p0 + seg.len; ++q) {
             const long p = u.indexed[q], s = seg.w + (q - seg.p0);
-            ops::pair_stress_update(wk.dr[s], wk.dl[s], u.a[u.pi[p]], u.a[u.pj[p]],
-                                    u.table[u.cls[p]], u.eta[p], vs, mu, wk.bonded[s] != 0,
-                                    u.sigma[p], u.tau[p], wk.sv[s], wk.tv[s], u.qi[p]);
+            ops::pair_stress_update(wk.dr[s], wk.dl[s], element_a(wm, u.pi[p]),
+                                    element_a(wm, u.pj[p]), u.table[u.cls[p]], u.eta[p], vs, mu,
+                                    wk.bonded[s] != 0, u.sigma[p], u.tau[p], wk.sv[s], wk.tv[s],
+                                    u.qi[p]);
             if (u.sv_out) {
                 u.sv_out[p] = wk.sv[s];
                 u.tv_out[p] = wk.tv[s];
@@ -338,21 +411,33 @@ MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg, con
         }
         return;
     }
-    if (seg.eta_uniform)
-        update_run<false>(u, seg, wk);
-    else
-        update_run<true>(u, seg, wk);
+    // The j are in the pairs' block; the i may continue into the next element block at c.
+    const int bi = seg.i0 / block_elements;
+    const int c = std::min(seg.len, (bi + 1) * block_elements - seg.i0);
+    const double* aj = wk.a + (seg.j0 - seg.block * block_elements);
+    const double* ai = wm.at(bi).a + (seg.i0 - bi * block_elements);
+    const double* ai2 = c < seg.len ? wm.at(bi + 1).a : ai; // from pair c on
+    if (seg.eta_uniform) {
+        update_run<false>(u, seg, wk, ai, aj, 0, c);
+        update_run<false>(u, seg, wk, ai2, aj, c, seg.len);
+    } else {
+        update_run<true>(u, seg, wk, ai, aj, 0, c);
+        update_run<true>(u, seg, wk, ai2, aj, c, seg.len);
+    }
     if (u.sv_out) {
         std::memcpy(u.sv_out + seg.p0, wk.sv + seg.w, sizeof(double) * seg.len);
         std::memcpy(u.tv_out + seg.p0, wk.tv + seg.w, sizeof(double) * seg.len);
     }
 }
 
-/// Predictor gather of a segment: ϑ, Δϑ, a, occupancy; θ_old = θ.
-MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& seg,
+/// Predictor gather of a segment: ϑ, Δϑ, a, occupancy; θ_old = θ. Returns whether the
+/// segment's occupancy went to the store (always when g.occ is set).
+MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& seg,
                                      const WorkMap& wm) {
     const double w = g.w;
+    double occ_tmp[block_elements]; // the occupancy when not stored (a segment is in one block)
     if (seg.deg < 0) {
+        bool partial = false;
         for (long e = seg.e0; e < seg.e0 + seg.len; ++e) {
             const LawConstants& l = g.law[g.material[e]];
             double sum = 0.0, o = 0.0;
@@ -366,13 +451,30 @@ MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& 
                 }
             }
             double dvol;
-            ops::predictor_element(sum, o, l, g.vol[e], dvol, g.a[e]);
+            double& a = wm.at(static_cast<int>(e / block_elements)).a[e % block_elements];
+            ops::predictor_element(sum, o, l, g.vol[e], dvol, a);
             if (g.dvol)
                 g.dvol[e] = dvol;
-            g.occ[e] = o;
+            if (g.a)
+                g.a[e] = a;
+            if (g.occ) {
+                g.occ[e] = o;
+            } else {
+                const int deg = g.begin[e + 1] - g.begin[e];
+                partial = partial || deg > 6 || o != g.occ_full[deg];
+                occ_tmp[e - seg.e0] = o;
+            }
             g.th_old[e] = g.th[e];
         }
-        return;
+        if (g.xp) {
+            std::memcpy(g.xp + seg.e0, g.x + seg.e0, sizeof(double) * seg.len);
+            std::memcpy(g.yp + seg.e0, g.y + seg.e0, sizeof(double) * seg.len);
+        }
+        if (g.occ)
+            return true;
+        if (partial)
+            std::memcpy(g.occ_out + seg.e0, occ_tmp, sizeof(double) * seg.len);
+        return partial;
     }
     const LawConstants l = g.law[seg.material];
     const int block = seg.e0 / block_elements;
@@ -389,8 +491,8 @@ MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& 
         double* __restrict th_old = g.th_old + e0;
         double* __restrict vol = g.vol + e0;
         double* __restrict dvol = g.dvol ? g.dvol + e0 : unused;
-        double* __restrict a = g.a + e0;
-        double* __restrict occ = g.occ + e0;
+        double* __restrict a = wm.at(block).a + (e0 - block * block_elements);
+        double* __restrict occ = g.occ ? g.occ + e0 : occ_tmp + t0;
         const double* __restrict wx[6];
         const std::int64_t* __restrict cnt[6];
         bool use[6];
@@ -418,6 +520,24 @@ MCAFRAC_INLINE void mean_stress_body(const GatherArgs& g, const ElementSegment& 
             th_old[t] = th[t];
         }
     }
+    if (g.a)
+        std::memcpy(g.a + seg.e0, wm.at(block).a + (seg.e0 - block * block_elements),
+                    sizeof(double) * seg.len);
+    if (g.xp) {
+        std::memcpy(g.xp + seg.e0, g.x + seg.e0, sizeof(double) * seg.len);
+        std::memcpy(g.yp + seg.e0, g.y + seg.e0, sizeof(double) * seg.len);
+    }
+    if (g.occ)
+        return true;
+    // Not stored: kept only when some face does not count (else update_fields knows it).
+    const double full = g.occ_full[seg.deg];
+    long partial = 0;
+#pragma omp simd reduction(| : partial)
+    for (int t = 0; t < seg.len; ++t)
+        partial |= occ_tmp[t] != full ? 1 : 0;
+    if (partial)
+        std::memcpy(g.occ_out + seg.e0, occ_tmp, sizeof(double) * seg.len);
+    return partial != 0;
 }
 
 /// One slot of a run of the tensors-and-forces gather: adds the faces of pairs p .. p + nb − 1
@@ -433,9 +553,9 @@ MCAFRAC_INLINE void face_slot(const GatherArgs& g, long p, const PairWork& wk, l
     const double* __restrict tau = g.tau + p;
     const double* __restrict sv = wk.sv + s;
     const double* __restrict tv = wk.tv + s;
-    const double* __restrict nx = g.nx + p;
-    const double* __restrict ny = g.ny + p;
-    const double* __restrict r = g.r + p;
+    const double* __restrict nx = wk.nxn + s;
+    const double* __restrict ny = wk.nyn + s;
+    const double* __restrict r = wk.rn + s;
     const double* __restrict qi = g.qi + p;
     const std::int64_t* __restrict bonded = wk.bonded + s;
     const double w = g.w, S = g.S;
@@ -471,17 +591,17 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
                 const int s = g.pair_local[p];
                 if (!ops::face_active(wk.bonded[s] != 0, g.sigma[p]))
                     continue;
-                const ops::FaceTensor t =
-                    ops::face_tensor(g.sigma[p], g.tau[p], g.nx[p], g.ny[p], w);
+                const double n_x = wk.nxn[s], n_y = wk.nyn[s];
+                const ops::FaceTensor t = ops::face_tensor(g.sigma[p], g.tau[p], n_x, n_y, w);
                 xx += t.xx;
                 yy += t.yy;
                 xy += t.xy;
                 const ops::FaceForce f =
-                    ops::face_force(g.sigma[p], wk.sv[s], g.tau[p], wk.tv[s], g.nx[p], g.ny[p], S);
+                    ops::face_force(g.sigma[p], wk.sv[s], g.tau[p], wk.tv[s], n_x, n_y, S);
                 if (code & 1u) { // e is j: −F, lever arm q_j = r − q_i
                     sx -= f.fx;
                     sy -= f.fy;
-                    sm += (g.r[p] - g.qi[p]) * f.ft;
+                    sm += (wk.rn[s] - g.qi[p]) * f.ft;
                 } else {
                     sx += f.fx;
                     sy += f.fy;
@@ -489,10 +609,12 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
                 }
             }
             const double zz = g.law[g.material[e]].zz_factor * (xx + yy);
-            g.sxx[e] = xx;
-            g.syy[e] = yy;
-            g.sxy[e] = xy;
-            g.szz[e] = zz;
+            if (g.sxx) {
+                g.sxx[e] = xx;
+                g.syy[e] = yy;
+                g.sxy[e] = xy;
+                g.szz[e] = zz;
+            }
             g.fx[e] = sx;
             g.fy[e] = sy;
             g.tq[e] = sm;
@@ -538,13 +660,26 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
             }
         }
         const long e0 = seg.e0 + b;
+        double* __restrict fx = g.fx + e0;
+        double* __restrict fy = g.fy + e0;
+        double* __restrict tq = g.tq + e0;
+        if (!g.sxx) { // σ̄ not stored
+#pragma omp simd reduction(| : hot)
+            for (int t = 0; t < nb; ++t) {
+                const double xx = axx[t], yy = ayy[t], xy = axy[t];
+                const double zz = zz_factor * (xx + yy);
+                fx[t] = afx[t];
+                fy[t] = afy[t];
+                tq[t] = atq[t];
+                if (bound) // NaN counts as hot
+                    hot |= !(ops::von_mises_sq(xx, yy, xy, zz) < q_safe) ? 1 : 0;
+            }
+            continue;
+        }
         double* __restrict sxx = g.sxx + e0;
         double* __restrict syy = g.syy + e0;
         double* __restrict sxy = g.sxy + e0;
         double* __restrict szz = g.szz + e0;
-        double* __restrict fx = g.fx + e0;
-        double* __restrict fy = g.fy + e0;
-        double* __restrict tq = g.tq + e0;
 #pragma omp simd reduction(| : hot)
         for (int t = 0; t < nb; ++t) {
             const double xx = axx[t], yy = ayy[t], xy = axy[t];
@@ -569,7 +704,7 @@ struct Kernels {
     void (*kick)(const KickArgs&, const ElementSegment&, bool);
     void (*kinematics)(const KinArgs&, const PairSegment&, bool, const WorkMap&);
     void (*update)(const UpdateArgs&, const PairSegment&, const WorkMap&);
-    void (*mean_stress)(const GatherArgs&, const ElementSegment&, const WorkMap&);
+    bool (*mean_stress)(const GatherArgs&, const ElementSegment&, const WorkMap&);
     bool (*tensors_forces)(const GatherArgs&, const ElementSegment&, const WorkMap&);
 };
 
@@ -584,9 +719,9 @@ struct Kernels {
     ATTR void update_##NAME(const UpdateArgs& u, const PairSegment& s, const WorkMap& wm) {        \
         update_body(u, s, wm);                                                                     \
     }                                                                                              \
-    ATTR void mean_stress_##NAME(const GatherArgs& g, const ElementSegment& s,                     \
+    ATTR bool mean_stress_##NAME(const GatherArgs& g, const ElementSegment& s,                     \
                                  const WorkMap& wm) {                                              \
-        mean_stress_body(g, s, wm);                                                                \
+        return mean_stress_body(g, s, wm);                                                         \
     }                                                                                              \
     ATTR bool tensors_forces_##NAME(const GatherArgs& g, const ElementSegment& s,                  \
                                     const WorkMap& wm) {                                           \
@@ -722,6 +857,24 @@ void FastPath::build(const Model& model, const ElementStore& el, const PairStore
     thread_breaks_.resize(static_cast<std::size_t>(threads_));
     build_segments(el, pr);
     work_key_[0] = -1; // lay out the work arrays again at the next step
+    // The occupancy of an element whose k faces all count: w added k times from +0.0, as in
+    // the gathers (which add +0.0 for an unused slot).
+    w_ = model.w;
+    zz_factor_.resize(nm);
+    for (std::size_t a = 0; a < nm; ++a)
+        zz_factor_[a] = model.law[a].zz_factor;
+    double o = 0.0;
+    for (int k = 0; k <= 6; ++k) {
+        occ_full_[k] = o;
+        o += model.w;
+    }
+    hot_block_.assign(static_cast<std::size_t>(blocks_), 1);
+    need_pairs_.assign(static_cast<std::size_t>(blocks_), 0);
+    need_stress_.assign(static_cast<std::size_t>(blocks_), 0);
+    occ_stored_.assign(element_segments_.size(), 1);
+    sigma_stale_ = occ_stale_ = geom_lazy_ = false; // the stores hold the fields as given
+    xp_.assign(n_, 0.0);
+    yp_.assign(n_, 0.0);
 }
 
 void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
@@ -892,17 +1045,19 @@ double FastPath::run_fraction_pairs() const {
 }
 
 std::size_t FastPath::memory_bytes() const {
-    std::size_t b =
-        adj_begin_.capacity() * sizeof(int) + adj_.capacity() * sizeof(std::uint32_t) +
-        pair_class_.capacity() * sizeof(std::uint16_t) +
-        class_constants_.capacity() * sizeof(PairConstants) +
-        (inv_mass_.capacity() + inv_inertia_.capacity() + work_d_.capacity()) * sizeof(double) +
-        work_i_.capacity() * sizeof(std::int64_t) +
-        pair_segments_.capacity() * sizeof(PairSegment) +
-        element_segments_.capacity() * sizeof(ElementSegment) +
-        (indexed_pairs_.capacity() + pair_block_.capacity() + element_block_.capacity() +
-         pair_local_.capacity() + block_slot_.capacity()) *
-            sizeof(int);
+    std::size_t b = adj_begin_.capacity() * sizeof(int) + adj_.capacity() * sizeof(std::uint32_t) +
+                    pair_class_.capacity() * sizeof(std::uint16_t) +
+                    class_constants_.capacity() * sizeof(PairConstants) +
+                    (inv_mass_.capacity() + inv_inertia_.capacity() + work_d_.capacity() +
+                     xp_.capacity() + yp_.capacity()) *
+                        sizeof(double) +
+                    work_i_.capacity() * sizeof(std::int64_t) +
+                    work_e_.capacity() * sizeof(double) +
+                    pair_segments_.capacity() * sizeof(PairSegment) +
+                    element_segments_.capacity() * sizeof(ElementSegment) +
+                    (indexed_pairs_.capacity() + pair_block_.capacity() +
+                     element_block_.capacity() + pair_local_.capacity() + block_slot_.capacity()) *
+                        sizeof(int);
     for (const auto& t : thread_breaks_)
         b += t.capacity() * sizeof(BreakEvent);
     return b;
@@ -963,6 +1118,10 @@ FastPath::KinArgs FastPath::kin_args(const Box& box, const Model& model, Element
             pr.bonded.data(),
             record_work_ && pr.dr.size() == m_ ? pr.dr.data() : nullptr,
             record_work_ && pr.dl.size() == m_ ? pr.dl.data() : nullptr,
+            xp_.data(),
+            yp_.data(),
+            geom_lazy_,
+            true,
             pair_class_.data(),
             class_constants_.data(),
             model.w,
@@ -970,12 +1129,12 @@ FastPath::KinArgs FastPath::kin_args(const Box& box, const Model& model, Element
             indexed_pairs_.data()};
 }
 
-FastPath::UpdateArgs FastPath::update_args(const Model& model, double dt, const ElementStore& el,
+FastPath::UpdateArgs FastPath::update_args(const Model& model, double dt, const ElementStore&,
                                            PairStore& pr) {
     // σ_v and τ_v go to the pair store too only when recorded.
     const bool record = record_work_ && pr.sigma_v.size() == m_ && pr.tau_v.size() == m_;
     UpdateArgs u{};
-    u.pi = pr.i.data(), u.pj = pr.j.data(), u.a = el.a.data(), u.eta = pr.eta.data();
+    u.pi = pr.i.data(), u.pj = pr.j.data(), u.eta = pr.eta.data();
     u.sigma = pr.sigma.data(), u.tau = pr.tau.data(), u.qi = pr.qi.data();
     u.sv_out = record ? pr.sigma_v.data() : nullptr;
     u.tv_out = record ? pr.tau_v.data() : nullptr;
@@ -986,7 +1145,8 @@ FastPath::UpdateArgs FastPath::update_args(const Model& model, double dt, const 
 }
 
 FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRule* rule,
-                                           ElementStore& el, const PairStore& pr) {
+                                           ElementStore& el, const PairStore& pr, bool store_sigma,
+                                           bool store_occ) {
     GatherArgs g{};
     g.begin = adj_begin_.data();
     g.adj = adj_.data();
@@ -1000,18 +1160,20 @@ FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRul
     g.th_old = el.theta_old.data();
     g.vol = el.vol.data();
     g.dvol = record_work_ && el.dvol.size() == n_ ? el.dvol.data() : nullptr;
-    g.a = el.a.data();
-    g.occ = el.occupancy.data();
+    g.a = record_work_ && el.a.size() == n_ ? el.a.data() : nullptr;
+    g.occ = store_occ ? el.occupancy.data() : nullptr;
+    g.occ_out = el.occupancy.data();
+    g.occ_full = occ_full_;
     g.sigma = pr.sigma.data();
     g.tau = pr.tau.data();
-    g.nx = pr.nx.data();
-    g.ny = pr.ny.data();
-    g.r = pr.r.data();
     g.qi = pr.qi.data();
-    g.sxx = el.sxx.data();
-    g.syy = el.syy.data();
-    g.sxy = el.sxy.data();
-    g.szz = el.szz.data();
+    g.x = el.x.data();
+    g.y = el.y.data();
+    g.xp = g.yp = nullptr;
+    g.sxx = store_sigma ? el.sxx.data() : nullptr;
+    g.syy = store_sigma ? el.syy.data() : nullptr;
+    g.sxy = store_sigma ? el.sxy.data() : nullptr;
+    g.szz = store_sigma ? el.szz.data() : nullptr;
     g.fx = el.fx.data();
     g.fy = el.fy.data();
     g.tq = el.torque.data();
@@ -1067,17 +1229,25 @@ void FastPath::prepare_work(bool fused) {
     ring_base_ = slots;
     slots += fused ? team * ring_ : 0;
     const std::size_t P = static_cast<std::size_t>(work_p_);
-    work_d_.resize(static_cast<std::size_t>(slots) * 5 * P);
+    work_d_.resize(static_cast<std::size_t>(slots) * work_doubles * P);
     work_i_.resize(static_cast<std::size_t>(slots) * 2 * P);
+    work_e_.resize(static_cast<std::size_t>(slots) * block_elements);
 }
 
 FastPath::WorkMap FastPath::work_map(int thread) {
-    return {work_d_.data(),     work_i_.data(), work_p_,
-            block_slot_.data(), ring_,          ring_base_ + thread * ring_};
+    return {work_d_.data(),
+            work_i_.data(),
+            work_e_.data(),
+            work_p_,
+            block_slot_.data(),
+            ring_,
+            ring_base_ + thread * ring_};
 }
 
 void FastPath::kinematics(const Box& box, const Model& model, ElementStore& el, PairStore& pr) {
     prepare_work(false);
+    box_ = box;
+    update_geometry(pr); // phase by phase, the committed geometry is in the store
     const KinArgs k = kin_args(box, model, el, pr);
     const bool periodic = box.periodic_x || box.periodic_y;
     const Kernels& K = kernels(isa_index_);
@@ -1097,6 +1267,7 @@ void FastPath::mean_stress(const Model& model, ElementStore& el, const PairStore
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) if (parallel())
     for (long s = 0; s < count(element_segments_.size()); ++s)
         K.mean_stress(g, seg[s], wm);
+    occ_stale_ = false;
 }
 
 void FastPath::pair_update(const Model& model, double dt, const ElementStore& el, PairStore& pr) {
@@ -1124,6 +1295,7 @@ void FastPath::tensors_forces(const Model& model, const FractureRule& rule, Elem
     for (long s = 0; s < count(element_segments_.size()); ++s)
         hot = K.tensors_forces(g, seg[s], wm) || hot;
     any_hot_ = hot;
+    sigma_stale_ = false;
 }
 
 void FastPath::sweep(const Box& box, const Model& model, double dt, const FractureRule& rule,
@@ -1141,9 +1313,24 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
     // ring of slots per thread that is reused every 2L + 1 blocks (prepare_work), so they are
     // not written to memory.
     prepare_work(true);
-    const KinArgs k = kin_args(box, model, el, pr);
     const UpdateArgs u = update_args(model, dt, el, pr);
-    const GatherArgs g = gather_args(model, &rule, el, pr);
+    // σ̄ is needed by criteria() every step unless the von Mises bound applies (which then
+    // recomputes what it needs on a step with an element near the threshold).
+    const bool store_sigma = store_fields_ || (rule.enabled() && !(von_mises_bound(rule) > 0));
+    GatherArgs g = gather_args(model, &rule, el, pr, store_sigma, store_fields_);
+    // The committed r, n go to the store when σ̄ does (then every reader of the store has
+    // them); else they are recomputed at the next step from the positions of this commit,
+    // xp_ = x and yp_ = y, set by the mean-stress gather once the block's last pair is done.
+    const bool store_geom = store_sigma;
+    KinArgs k = kin_args(box, model, el, pr);
+    k.store_geom = store_geom;
+    if (!store_geom) {
+        g.xp = xp_.data();
+        g.yp = yp_.data();
+    }
+    box_ = box;
+    char* const hot_block = hot_block_.data();
+    char* const occ_stored = occ_stored_.data();
     const bool periodic = box.periodic_x || box.periodic_y;
     const Kernels& K = kernels(isa_index_);
     const PairSegment* pseg = pair_segments_.data();
@@ -1163,7 +1350,7 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
     };
     auto do_m = [&](int b, const WorkMap& wm) {
         for (int s = eblk[b]; s < eblk[b + 1]; ++s)
-            K.mean_stress(g, eseg[s], wm);
+            occ_stored[s] = K.mean_stress(g, eseg[s], wm) ? 1 : 0;
     };
     auto do_u = [&](int b, const WorkMap& wm) {
         for (int s = pblk[b]; s < pblk[b + 1]; ++s)
@@ -1188,6 +1375,7 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
             if (kick) // the segment's forces are final
                 K.kick(ka, eseg[s], false);
         }
+        hot_block[b] = hot ? 1 : 0;
         return hot;
     };
     // Which items of region [S, E) its own sweep can do (the others wait for the barriers).
@@ -1259,6 +1447,22 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
         }
     }
     any_hot_ = hot;
+    sigma_stale_ = !store_sigma;
+    occ_stale_ = !store_fields_;
+    geom_lazy_ = !store_geom;
+}
+
+void FastPath::update_geometry(PairStore& pr) {
+    if (!geom_lazy_)
+        return;
+    // What the commit wrote: the plain difference in a box without periodic images (delta is
+    // then exactly that), the minimum image otherwise.
+    for (std::size_t p = 0; p < m_; ++p) {
+        const int i = pr.i[p], j = pr.j[p];
+        const Vec2 d = box_.delta({xp_[i], yp_[i]}, {xp_[j], yp_[j]});
+        ops::pair_axis(d.x, d.y, pr.r[p], pr.nx[p], pr.ny[p]);
+    }
+    geom_lazy_ = false;
 }
 
 double FastPath::von_mises_bound(const FractureRule& rule) {
@@ -1269,7 +1473,55 @@ double FastPath::von_mises_bound(const FractureRule& rule) {
     return (0.99 * Y) * (0.99 * Y);
 }
 
-void FastPath::criteria(const FractureRule& rule, const ElementStore& el, const PairStore& pr,
+void FastPath::element_stress(ElementStore& el, const PairStore& pr, int e0, int e1) const {
+    // The faces in ascending pair order, inactive ones skipped: the sums of the gathers and of
+    // the reference scatter (an inactive face adds +0.0 there, which changes no sum).
+    const double w = w_;
+    for (int e = e0; e < e1; ++e) {
+        double xx = 0.0, yy = 0.0, xy = 0.0;
+        for (int k = adj_begin_[e]; k < adj_begin_[e + 1]; ++k) {
+            const std::uint32_t p = adj_[k] >> 1;
+            if (!ops::face_active(pr.bonded[p] != 0, pr.sigma[p]))
+                continue;
+            double nx = 0, ny = 0;
+            if (geom_lazy_) { // the normals of the last commit, from its positions
+                const int i = pr.i[p], j = pr.j[p];
+                const Vec2 d = box_.delta({xp_[i], yp_[i]}, {xp_[j], yp_[j]});
+                double r = 0;
+                ops::pair_axis(d.x, d.y, r, nx, ny);
+            } else {
+                nx = pr.nx[p];
+                ny = pr.ny[p];
+            }
+            const ops::FaceTensor t = ops::face_tensor(pr.sigma[p], pr.tau[p], nx, ny, w);
+            xx += t.xx;
+            yy += t.yy;
+            xy += t.xy;
+        }
+        el.sxx[e] = xx;
+        el.syy[e] = yy;
+        el.sxy[e] = xy;
+        el.szz[e] = zz_factor_[el.material[e]] * (xx + yy);
+    }
+}
+
+void FastPath::update_fields(ElementStore& el, PairStore& pr) {
+    update_geometry(pr);
+    if (sigma_stale_)
+        element_stress(el, pr, 0, static_cast<int>(n_));
+    if (occ_stale_) {
+        for (std::size_t s = 0; s < element_segments_.size(); ++s) {
+            if (occ_stored_[s])
+                continue;
+            const ElementSegment& seg = element_segments_[s];
+            for (int e = seg.e0; e < seg.e0 + seg.len; ++e)
+                el.occupancy[e] = occ_full_[adj_begin_[e + 1] - adj_begin_[e]];
+        }
+    }
+    sigma_stale_ = occ_stale_ = false;
+}
+
+void FastPath::criteria(const FractureRule& rule, ElementStore& el, const PairStore& pr,
                         std::vector<BreakEvent>& out) {
     if (!rule.enabled())
         return;
@@ -1282,6 +1534,55 @@ void FastPath::criteria(const FractureRule& rule, const ElementStore& el, const 
     const bool bound = bound_ > 0 && bound_ == von_mises_bound(rule);
     if (bound && !any_hot_)
         return;
+    if (sigma_stale_ && bound) {
+        // σ̄ was not stored by the sweep. A pair can break only if its i or j reached the bound
+        // (q_i, q_j < (0.99 Y)² gives ½(q_i + q_j) < (0.99 Y)² in floating point too, and a
+        // NaN counts as hot): the pairs of the blocks c with a hot block in c − L … c (a pair is
+        // in the block of j, and i ≥ j − L·block). Their elements lie within L blocks of a hot
+        // one; σ̄ is recomputed there (the faces are still as in the sweep: no break yet).
+        const int L = lag();
+        const std::size_t first = out.size();
+        for (int c = 0; c < blocks_; ++c) {
+            char a = 0, b = 0;
+            for (int d = std::max(0, c - L); d <= c; ++d)
+                a |= hot_block_[d];
+            for (int d = std::max(0, c - L); d <= std::min(blocks_ - 1, c + L); ++d)
+                b |= hot_block_[d];
+            need_pairs_[c] = a;
+            need_stress_[c] = b;
+        }
+        for (int c = 0; c < blocks_; ++c)
+            if (need_stress_[c])
+                element_stress(el, pr, c * block_elements,
+                               std::min((c + 1) * block_elements, static_cast<int>(n_)));
+        auto q = [&](int e) {
+            return ops::von_mises_sq(el.sxx[e], el.syy[e], el.sxy[e], el.szz[e]);
+        };
+        auto pair = [&](int p) {
+            if (!pr.bonded[p] || (rule.interface_only && !pr.interface[p]))
+                return;
+            const int i = pr.i[p], j = pr.j[p];
+            if (0.5 * (q(i) + q(j)) < bound_)
+                return;
+            const Stress si{el.sxx[i], el.syy[i], el.sxy[i], el.szz[i]};
+            const Stress sj{el.sxx[j], el.syy[j], el.sxy[j], el.szz[j]};
+            const double f = failure_index(pair_stress(si, sj), pr.sigma[p], rule.params);
+            if (f >= 1.0)
+                out.push_back({p, f});
+        };
+        for (int c = 0; c < blocks_; ++c) {
+            if (!need_pairs_[c])
+                continue;
+            for (int s = pair_block_[c]; s < pair_block_[c + 1]; ++s) {
+                const PairSegment& seg = pair_segments_[s];
+                for (int t = 0; t < seg.len; ++t)
+                    pair(seg.i0 < 0 ? indexed_pairs_[seg.p0 + t] : seg.p0 + t);
+            }
+        }
+        std::sort(out.begin() + static_cast<long>(first), out.end(),
+                  [](const BreakEvent& x, const BreakEvent& y) { return x.pair < y.pair; });
+        return;
+    }
     if (thread_breaks_.size() < static_cast<std::size_t>(threads_))
         thread_breaks_.resize(static_cast<std::size_t>(threads_));
     const int* __restrict pi = pr.i.data();

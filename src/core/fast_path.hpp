@@ -20,10 +20,15 @@
 //    and sweep() runs these four in one pass over blocks of elements, each block's phases lagged
 //    behind the kinematics just enough for their inputs to be final, so that the data of a step
 //    is read from memory about once (the default; Simulation::set_fused);
-//  - the pairs' per-step work values (Δr, Δl, predictor terms, bonded flags, σ_v, τ_v) are not
-//    kept in the pair store: the sweep holds them in a small ring of block-sized work arrays
-//    per thread, reused as it goes, so that they are never written to memory (σ_v and τ_v are
-//    copied to the stores, with Δr, Δl and Δϑ, only when set_record_work is on, the default);
+//  - the pairs' per-step work values (Δr, Δl, predictor terms, bonded flags, the step's r, n,
+//    σ_v, τ_v) and the elements' a are not kept in the stores: the sweep holds them in a small
+//    ring of block-sized work arrays per thread, reused as it goes, so that they are never
+//    written to memory (σ_v and τ_v are copied to the stores, with Δr, Δl, Δϑ and a, only when
+//    set_record_work is on, the default);
+//  - with set_store_fields(false), σ̄, the occupancy and the committed r, n are not written to
+//    the stores either (update_fields() recomputes them bit for bit when asked): the next step
+//    recomputes the old r, n from the positions of the commit (xp_, yp_, 16 B per element
+//    instead of 48 B per pair);
 //  - with the von Mises criterion the gather also checks q = σ_eq² per element: q of the pair
 //    tensor is at most the mean of its elements' q, so pairs well below the threshold (all of
 //    them when no element is near it) are skipped without changing the list of breaks;
@@ -95,12 +100,34 @@ public:
                const Drift* drift = nullptr);
     /// Criteria of every bonded pair that may break; appends the pairs with f ≥ 1 to `out` in
     /// pair order (phase criteria). Call after tensors_forces.
-    void criteria(const FractureRule& rule, const ElementStore& el, const PairStore& pr,
+    void criteria(const FractureRule& rule, ElementStore& el, const PairStore& pr,
                   std::vector<BreakEvent>& out);
 
+    /// With true (the default), every step stores the element fields that only outputs read:
+    /// σ̄ (el.sxx, el.syy, el.sxy, el.szz) and el.occupancy. With false, the fused sweep keeps
+    /// σ̄ in the caches (it still stores it when a criterion other than the von Mises bound needs
+    /// it) and stores the occupancy only for element segments with a face that does not count;
+    /// fields_stale() is then true after a sweep, until update_fields() (less memory traffic
+    /// per step). Results do not depend on it.
+    void set_store_fields(bool on) { store_fields_ = on; }
+    bool store_fields() const { return store_fields_; }
+    /// Whether σ̄ or the occupancy in the stores are not those of the last step.
+    /// With false, the sweep also leaves the committed geometry pr.r, pr.nx, pr.ny out of the
+    /// store (the next step recomputes it bit for bit from the positions of the commit, kept
+    /// by the fast path) unless a criterion reads the store every step.
+    bool fields_stale() const { return sigma_stale_ || occ_stale_ || geom_lazy_; }
+    bool occupancy_stale() const { return occ_stale_; }
+    /// Makes σ̄ and the occupancy in the stores those of the last step, bit for bit: σ̄ is
+    /// recomputed from the committed face stresses and normals, with the faces active as in the
+    /// step (pr.bonded, before the breaks of the step: the caller passes pr with them undone),
+    /// and the occupancy of the segments not stored is that of all faces counting.
+    void update_fields(ElementStore& el, PairStore& pr);
+    /// The fields are in the stores (the reference path wrote them).
+    void mark_fields_fresh() { sigma_stale_ = occ_stale_ = geom_lazy_ = false; }
+
     /// With true (the default), the step also stores its work values that no later step reads
-    /// in pr.sigma_v, pr.tau_v, pr.dr, pr.dl and el.dvol, as the reference loops do; with false
-    /// these arrays are left alone and the values live only in the fast path's block work
+    /// in pr.sigma_v, pr.tau_v, pr.dr, pr.dl, el.dvol and el.a, as the reference loops do; with
+    /// false these arrays are left alone and the values live only in the fast path's block work
     /// arrays (less memory traffic per step).
     void set_record_work(bool on) { record_work_ = on; }
     bool record_work() const { return record_work_; }
@@ -174,7 +201,7 @@ private:
     KinArgs kin_args(const Box& box, const Model& model, ElementStore& el, PairStore& pr);
     UpdateArgs update_args(const Model& model, double dt, const ElementStore& el, PairStore& pr);
     GatherArgs gather_args(const Model& model, const FractureRule* rule, ElementStore& el,
-                           const PairStore& pr);
+                           const PairStore& pr, bool store_sigma = true, bool store_occ = true);
     void build_segments(const ElementStore& el, const PairStore& pr);
     /// Lag L of the fused sweep in blocks, and its number of regions.
     int lag() const;
@@ -211,12 +238,32 @@ private:
     // sweep, and every block phase by phase, have a slot of their own (block_slot_ ≥ 0).
     std::vector<int> pair_local_; ///< each pair's offset in its block's work arrays
     int work_p_ = 0;
-    std::vector<double> work_d_;       ///< per slot: Δr, Δl, w·X, σ_v, τ_v (work_p_ each)
+    std::vector<double>
+        work_d_; ///< per slot: Δr (then σ_v), Δl (then τ_v), w·X, r, n (work_p_ each)
     std::vector<std::int64_t> work_i_; ///< per slot: counts, bonded (work_p_ each)
+    std::vector<double> work_e_;       ///< per slot: a of the block's elements
     std::vector<int> block_slot_;      ///< own slot of a block, or −1: the thread's ring
     int ring_ = 1, ring_base_ = 0;     ///< ring slots per thread; first ring slot
     int work_key_[3] = {-1, -1, -1};   ///< layout made for (fused, threads, regions)
     bool record_work_ = true;
+    // Element fields not stored by the last sweep (set_store_fields(false)).
+    bool store_fields_ = true;
+    bool sigma_stale_ = false, occ_stale_ = false;
+    std::vector<char> hot_block_;  ///< per block: an element reached the von Mises bound
+    std::vector<char> occ_stored_; ///< per element segment: occupancy stored by the sweep
+    double occ_full_[7] = {};      ///< occupancy of k faces that all count (Σ w, k terms)
+    std::vector<char> need_pairs_, need_stress_; ///< per block, for criteria() on stale σ̄
+    /// The committed geometry is not in the store: r, n are those of the positions xp_, yp_ of
+    /// the last commit, in box_.
+    bool geom_lazy_ = false;
+    std::vector<double> xp_, yp_;
+    Box box_{};
+    /// Writes the committed geometry to the store (when it is not there).
+    void update_geometry(PairStore& pr);
+    double w_ = 0;                  ///< Model::w
+    std::vector<double> zz_factor_; ///< per material: LawConstants::zz_factor
+    /// σ̄ of elements [e0, e1) from pr (faces active by pr.bonded and σ), into el.
+    void element_stress(ElementStore& el, const PairStore& pr, int e0, int e1) const;
     std::vector<std::vector<BreakEvent>> thread_breaks_;
     // von Mises bound: (0.99 Y)² (0 when not used); any element at or above it.
     static double von_mises_bound(const FractureRule& rule);

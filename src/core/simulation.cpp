@@ -47,6 +47,7 @@ Simulation::Simulation(Lattice lattice, Model model, double dt)
 }
 
 void Simulation::set_step_path(StepPath path) {
+    update_fields(); // the reference loops read the committed geometry from the store
     path_ = path;
     for (auto* v : {&pr.r_new, &pr.nx_new, &pr.ny_new}) {
         if (path == StepPath::reference) {
@@ -59,6 +60,7 @@ void Simulation::set_step_path(StepPath path) {
 }
 
 void Simulation::refresh_constants() {
+    update_fields(); // build() takes the stores as they are
     fast_.build(model_, el, pr);
 }
 
@@ -85,7 +87,7 @@ void Simulation::restore(double time, long steps, long broken_total, const Phase
     broken_total_ = broken_total;
     timers_ = timers;
     breaks_.clear();
-    refresh_constants();
+    fast_.build(model_, el, pr); // the stores are the checkpoint's
 }
 
 void Simulation::add_boundary(const BoundaryCondition& bc) {
@@ -120,6 +122,7 @@ bool Simulation::compute_forces(bool then_kick, const FastPath::Drift* drift) {
         evaluate_criteria(fracture_, el, pr, breaks_);
         timers_.start(Phase::forces);
         pair_forces(model_, el, pr);
+        fast_.mark_fields_fresh();
     } else if (fused_) {
         // Phases kinematics to forces in one sweep, timed together (Phase::fused).
         timers_.start(Phase::fused);
@@ -194,7 +197,21 @@ double Simulation::kinetic_energy() const {
     return k;
 }
 
+void Simulation::update_fields() {
+    if (!fast_.fields_stale())
+        return;
+    // σ̄ of the last step had the faces of the pairs it broke still bonded.
+    for (const BreakEvent& b : breaks_)
+        pr.bonded[b.pair] = 1;
+    fast_.update_fields(el, pr);
+    for (const BreakEvent& b : breaks_)
+        pr.bonded[b.pair] = 0;
+}
+
 double Simulation::elastic_energy() const {
+    if (fast_.occupancy_stale())
+        throw std::logic_error("Simulation::elastic_energy: el.occupancy is stale "
+                               "(set_store_fields(false)); call update_fields() first");
     double w = 0;
     for (std::size_t p = 0; p < pr.m; ++p) {
         if (!pr.active(p))

@@ -75,18 +75,34 @@ public:
     void set_fused(bool fused) { fused_ = fused; }
     bool fused() const { return fused_; }
     /// Whether the fast path stores the step's work values that no later step reads: the
-    /// viscous face stresses pr.sigma_v, pr.tau_v, the increments pr.dr, pr.dl and el.dvol
+    /// viscous face stresses pr.sigma_v, pr.tau_v, the increments pr.dr, pr.dl, el.dvol and el.a
     /// (default true; the reference path always does). With false it keeps them in its block
     /// work arrays only, which saves memory traffic, and those arrays keep their old values:
     /// for runs whose outputs do not read them. Results do not depend on it.
     void set_record_work(bool on) { fast_.set_record_work(on); }
     bool record_work() const { return fast_.record_work(); }
+    /// Whether every step stores the element fields that only outputs read: σ̄ (el.sxx,
+    /// el.syy, el.sxy, el.szz) and el.occupancy, and the committed geometry pr.r, pr.nx, pr.ny
+    /// (default true; the reference path always does). With false, the fused fast path keeps
+    /// them out of the stores (less memory traffic per step: σ̄ stays in the caches, the
+    /// geometry is recomputed at the next step from the positions of the commit, which the
+    /// fast path keeps), and a caller that reads or writes them by hand after a step calls
+    /// update_fields() first (the run driver before every output and checkpoint; set_step_path
+    /// and refresh_constants do it themselves). Results do not depend on it.
+    void set_store_fields(bool on) { fast_.set_store_fields(on); }
+    bool store_fields() const { return fast_.store_fields(); }
+    /// Makes σ̄, el.occupancy, pr.r, pr.nx and pr.ny those of the last step, bit for bit as if
+    /// they had been stored (a no-op when they are already there); the next step then reads
+    /// the geometry from the store again. elastic_energy() needs the occupancy.
+    void update_fields();
+    bool fields_stale() const { return fast_.fields_stale(); }
     /// Vector instruction set of the fast path (VectorIsa::best by default, or the environment
     /// variable MCAFRAC_VECTOR_ISA); results do not depend on it.
     void set_vector_isa(VectorIsa isa) { fast_.set_vector_isa(isa); }
     /// With false, the fast path uses its indexed (CSR) loops only, not the unit-stride runs
     /// (for tests and comparisons; the results are the same).
     void set_fast_runs(bool on) {
+        update_fields();
         fast_.set_runs(on);
         fast_.build(model_, el, pr);
     }
@@ -106,7 +122,8 @@ public:
     double kinetic_energy() const;
     /// Elastic energy of the many-body law (J/m): Σ_pairs ½ S (c_i+c_j)[(σ − m_p)² + τ²] +
     /// Σ_elements ½ κ_k ϑ_k², with m_p the pair's many-body part; exact for small strain while
-    /// the set of active faces is fixed (docs/model.md §8).
+    /// the set of active faces is fixed (docs/model.md §8). Reads el.occupancy: throws
+    /// std::logic_error when it is stale (set_store_fields(false) without update_fields()).
     double elastic_energy() const;
     /// Reaction on a group (after the last force computation).
     Reaction reaction(const std::string& group) const;

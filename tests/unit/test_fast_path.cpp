@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -201,6 +202,49 @@ TEST(FastPath, NotRecordingTheWorkValuesChangesNothingElse) {
     }
 }
 
+TEST(FastPath, NotStoringTheFieldsChangesNothingElse) {
+    // set_store_fields(false), as `mcafrac run` does: σ̄ and the occupancy stay out of the
+    // stores (the von Mises criterion recomputes the σ̄ it needs where an element is near the
+    // threshold), and update_fields() brings them back bit for bit, breaks included; the
+    // state and every break are the same at every step, fused or phase by phase.
+    for (const bool fused : {true, false}) {
+        Simulation on = punch(1e-3, 30e-3, 15e-3, StepPath::fast);
+        Simulation off = punch(1e-3, 30e-3, 15e-3, StepPath::fast);
+        on.set_fused(fused);
+        off.set_fused(fused);
+        off.set_store_fields(false);
+        off.set_record_work(false);
+        on.initialize();
+        off.initialize();
+        EXPECT_EQ(off.fields_stale(), fused);
+        bool breaks_while_stale = false;
+        for (int s = 1; s <= 1500; ++s) {
+            on.step();
+            off.step();
+            ASSERT_EQ(on.last_breaks().size(), off.last_breaks().size()) << s;
+            for (std::size_t k = 0; k < on.last_breaks().size(); ++k) {
+                EXPECT_EQ(on.last_breaks()[k].pair, off.last_breaks()[k].pair);
+                EXPECT_EQ(std::bit_cast<std::uint64_t>(on.last_breaks()[k].index),
+                          std::bit_cast<std::uint64_t>(off.last_breaks()[k].index));
+            }
+            breaks_while_stale = breaks_while_stale || !off.last_breaks().empty();
+            if (s % 97 == 0 || !off.last_breaks().empty()) {
+                if (fused) {
+                    EXPECT_THROW(static_cast<void>(off.elastic_energy()), std::logic_error);
+                }
+                off.update_fields();
+                EXPECT_FALSE(off.fields_stale());
+                expect_bit_identical(on, off);
+                EXPECT_EQ(differing_bits(on.el.syy, off.el.syy), 0u) << s;
+                EXPECT_EQ(differing_bits(on.el.sxy, off.el.sxy), 0u) << s;
+                EXPECT_EQ(on.elastic_energy(), off.elastic_energy());
+            }
+        }
+        EXPECT_TRUE(breaks_while_stale);
+        EXPECT_GT(off.broken_pairs(), 0);
+    }
+}
+
 /// The other criteria and options take the fast path's exact branch (no bound).
 struct CriterionCase {
     const char* name;
@@ -268,11 +312,23 @@ TEST(FastPath, PeriodicBoxBitIdenticalToReference) {
     run(ref, 400);
     expect_agree(fast, ref);
     expect_bit_identical(fast, ref);
+    // Without storing the fields and the geometry: the minimum image of the positions of the
+    // commit gives the committed geometry back bit for bit.
+    Simulation lazy = periodic_box(StepPath::fast);
+    lazy.set_store_fields(false);
+    run(lazy, 400);
+    EXPECT_TRUE(lazy.fields_stale());
+    lazy.update_fields();
+    expect_bit_identical(lazy, ref);
+    EXPECT_EQ(differing_bits(lazy.pr.nx, ref.pr.nx), 0u);
+    EXPECT_EQ(differing_bits(lazy.pr.ny, ref.pr.ny), 0u);
 }
 
 TEST(FastPath, SwitchingPathsMidRunChangesNothing) {
+    // b does not store the fields and the geometry while on the fast path.
     Simulation a = periodic_box(StepPath::fast);
     Simulation b = periodic_box(StepPath::fast);
+    b.set_store_fields(false);
     run(a, 100);
     run(b, 50);
     b.set_step_path(StepPath::reference);
@@ -281,7 +337,35 @@ TEST(FastPath, SwitchingPathsMidRunChangesNothing) {
     b.set_step_path(StepPath::fast);
     for (int s = 0; s < 25; ++s)
         b.step();
+    b.update_fields();
     expect_bit_identical(a, b);
+}
+
+TEST(FastPath, PositionsSetByHandWithoutStoringTheGeometry) {
+    // Positions and angles moved by hand between calls (as the verification cases do) while
+    // the committed geometry is not in the store: the next step starts from the geometry of
+    // the last commit, as on the reference path.
+    std::vector<Simulation> runs;
+    for (const bool store : {true, false}) {
+        Simulation sim = punch(1e-3, 30e-3, 15e-3, StepPath::fast);
+        sim.set_store_fields(store);
+        sim.initialize();
+        for (int s = 0; s < 300; ++s) {
+            sim.step();
+            if (s % 50 == 0)
+                for (std::size_t e = 0; e < sim.el.n; e += 3) {
+                    sim.el.x[e] += 1e-9;
+                    sim.el.theta[e] -= 1e-7;
+                }
+            if (s % 70 == 0)
+                sim.compute_forces();
+        }
+        sim.update_fields();
+        runs.push_back(std::move(sim));
+    }
+    EXPECT_GT(runs[0].broken_pairs(), 0);
+    expect_bit_identical(runs[0], runs[1]);
+    EXPECT_EQ(differing_bits(runs[0].pr.nx, runs[1].pr.nx), 0u);
 }
 
 // ---- The structured layout (runs), the fused sweep and the vector instruction sets ----
@@ -372,16 +456,22 @@ TEST(StructuredLayout, FusedSweepOnThreadsWithRegions) {
     // pulled fast enough to break bonds; 1 and 2 threads and the phase-by-phase loops agree bit
     // for bit, and with the reference path.
     // Variant 4: 2 threads without recording the work values (the sweep's ring of work arrays
-    // per thread and the boundary blocks' own ones only).
+    // per thread and the boundary blocks' own ones only); variant 5: nor storing the fields
+    // (then brought up to date at the end).
     std::vector<Simulation> runs;
-    for (const int variant : {0, 1, 2, 3, 4}) {
+    for (const int variant : {0, 1, 2, 3, 4, 5}) {
         Simulation sim =
             punch(0.5e-3, 60e-3, 30e-3, variant == 3 ? StepPath::reference : StepPath::fast);
         sim.set_threads(variant == 0 ? 1 : 2);
         sim.set_parallel_threshold(0);
         sim.set_fused(variant != 2);
-        sim.set_record_work(variant != 4);
+        sim.set_record_work(variant < 4);
+        sim.set_store_fields(variant != 5);
         run(sim, 400);
+        if (variant == 5) {
+            EXPECT_TRUE(sim.fields_stale());
+            sim.update_fields();
+        }
         runs.push_back(std::move(sim));
     }
     EXPECT_GT(runs[0].broken_pairs(), 0);
@@ -389,6 +479,7 @@ TEST(StructuredLayout, FusedSweepOnThreadsWithRegions) {
     expect_bit_identical(runs[0], runs[2]);
     expect_bit_identical(runs[0], runs[3]);
     expect_bit_identical(runs[0], runs[4]);
+    expect_bit_identical(runs[0], runs[5]);
 }
 
 TEST(FastPath, OneThreadByDefault) {
