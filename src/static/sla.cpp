@@ -332,7 +332,7 @@ void Sla::prepare_friction() {
     for (std::size_t p = 0; p < model_.pairs(); ++p)
         if (model_.face(p) == Face::slip)
             slip.push_back(int(p));
-    if (slip == slip_faces_ && !slip_region_.core.empty() == !slip.empty())
+    if (slip == slip_faces_) // the region of these faces is built (none is needed for none)
         return;
     slip_faces_ = std::move(slip);
     std::vector<std::uint8_t> core(model_.elements(), 0);
