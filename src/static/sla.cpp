@@ -189,11 +189,8 @@ void Sla::linear_solve() {
         for (std::int64_t k = 0; k < nf; ++k)
             b[k] = cond_->reduced_rhs()[k] + (-ku[tdofs_.global[k]] - b0_t_[k]);
     }
-    // A v = K_ff v + diag(reg) v with the true operator (Coulomb tractions of sliding faces
-    // included), preconditioned by the factor of its symmetric part: restarted GMRES, which is
-    // plain iterative refinement when nothing slides (the factor carries only the round-off of
-    // its updates) and converges in a few iterations when the friction terms are a low-rank
-    // perturbation.
+    // The full operator A v = K_ff v + diag(reg) v (Coulomb tractions of sliding faces
+    // included), for the residual checks of the solve below.
     // With a zone: S' v = S v + (K_TT(current) − K_TT(initial)) v, the current part matrix-free
     // on the T region (v is zero outside T).
     std::vector<double>&uu = uu_, &kv = kv_;

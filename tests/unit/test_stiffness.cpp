@@ -191,9 +191,8 @@ TEST(Stiffness, OperatorIsSymmetricPartPlusLocalFriction) {
         x[k] = vf[f.global[k]];
     qs::multiply_upper(a, x, y);
     // The friction part from a state evaluated on the region of the sliding faces only.
-    qs::LinearState full, local;
-    model.evaluate(vf, full);
-    model.evaluate(std::vector<double>(model.dofs(), 0.0), local);
+    qs::LinearState local;
+    model.evaluate(std::vector<double>(model.dofs(), 0.0), local); // sizes the state
     const qs::Region region = model.make_region(core);
     model.evaluate(vf, local, &region);
     std::vector<double> fr(model.dofs(), 0.0);
