@@ -303,8 +303,10 @@ std::vector<Section> schema(Config& c) {
                      {"checkpoint_every", &r.checkpoint_every, "", ge(0)},
                      {"checkpoint_interval", &r.checkpoint_interval, "s", ge(0)},
                      {"solver", &r.solver, "", any(), {"explicit", "quasi_static"}},
-                     {"zone", &r.zone, "", any(), {"auto", "all"}},
+                     {"zone", &r.zone, "", any(), {"auto", "single", "all"}},
                      {"zone_margin", &r.zone_margin, "m", ge(0)},
+                     {"inner_zone_margin", &r.inner_zone_margin, "m", ge(0)},
+                     {"zone_check_batch", &r.zone_check_batch, "", ge(1)},
                  }});
     s.push_back({{"output"},
                  {

@@ -96,10 +96,16 @@ struct Config {
         /// docs/quasi_static.md)
         std::string solver = "explicit";
         /// Quasi-static breaking zone: "auto" (the driven body and the other bodies within
-        /// zone_margin of the contact; the problem is condensed onto it and a pair outside that
-        /// would break grows it) | "all" (no condensation). docs/quasi_static.md §4.2
+        /// zone_margin of the contact; the problem is condensed onto it, and once more onto the
+        /// inner zone within inner_zone_margin of the contact; a pair outside them that would
+        /// break grows them) | "single" (the zone only) | "all" (no condensation).
+        /// docs/quasi_static.md §4.2–4.3
         std::string zone = "auto";
-        double zone_margin = 0.0; ///< m; 0 = automatic (half the contact width)
+        double zone_margin = 0.0;       ///< m; 0 = automatic (half the contact width)
+        double inner_zone_margin = 0.0; ///< m; 0 = automatic (a quarter of zone_margin)
+        /// Solves whose check outside the zone is done together (one back substitution for
+        /// all; a violation found late restarts the run with a larger zone). ≥ 1
+        int zone_check_batch = 16;
         bool operator==(const Run&) const = default;
     } run;
 

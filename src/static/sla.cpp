@@ -42,16 +42,44 @@ Sla::Sla(const Simulation& sim, SlaOptions opt)
         setup_zone();
 }
 
-void Sla::set_zone(std::vector<std::uint8_t> zone) {
+void Sla::set_zone(std::vector<std::uint8_t> zone, std::vector<std::uint8_t> inner_zone) {
     cond_.reset(); // its factor first: the new one may be large
+    outer_ = Level{};
     solver_.reset();
+    load_norm_ = 0;
     opt_.zone = std::move(zone);
+    opt_.inner_zone = std::move(inner_zone);
     if (opt_.zone.empty()) {
         variable_.clear();
         zone_count_ = 0;
         refactorize();
     } else {
         setup_zone();
+    }
+}
+
+void Sla::set_inner_zone(std::vector<std::uint8_t> inner_zone) {
+    if (opt_.zone.empty())
+        throw std::logic_error("qs::Sla: an inner zone needs a zone");
+    if (outer_.cond) { // back to the zone's level first
+        cond_ = std::move(outer_.cond);
+        tdofs_ = std::move(outer_.tdofs);
+        op_region_ = std::move(outer_.op_region);
+        state_region_ = std::move(outer_.state_region);
+        d0_ = std::move(outer_.d0);
+        b0_t_ = std::move(outer_.b0_t);
+        variable_ = std::move(outer_.variable);
+        zone_count_ = outer_.zone_count;
+        outer_ = Level{};
+    }
+    opt_.inner_zone = std::move(inner_zone);
+    solver_.reset();
+    load_norm_ = 0;
+    if (!opt_.inner_zone.empty())
+        setup_inner();
+    if (!outer_.cond) { // no inner level: the zone's factor again
+        solver_.factorize(add_upper(d0_, 1.0, assemble(model_, tdofs_, reg_), 1.0));
+        update_seconds_at_factor_ = solver_.stats().update_s;
     }
 }
 
@@ -73,17 +101,7 @@ void Sla::setup_zone() {
     variable_.assign(m, 0);
     for (std::size_t p = 0; p < m; ++p)
         variable_[p] = zone[model_.pair_i(p)] && zone[model_.pair_j(p)];
-    // T = the zone and two rings: the variable terms (pairs of the zone, many-body terms of
-    // their elements) live on the zone and one ring, and the state of the zone (its element
-    // tensors) depends on the displacements up to the second ring.
-    std::vector<std::uint8_t> t_el = zone;
-    for (int ring = 0; ring < 2; ++ring) {
-        std::vector<std::uint8_t> next = t_el;
-        for (std::size_t p = 0; p < m; ++p)
-            if (t_el[model_.pair_i(p)] || t_el[model_.pair_j(p)])
-                next[model_.pair_i(p)] = next[model_.pair_j(p)] = 1;
-        t_el = std::move(next);
-    }
+    const std::vector<std::uint8_t> t_el = with_rings(zone);
     tdofs_ = FreeDofs(model_, t_el);
     op_region_ = model_.make_region(t_el);
     state_region_ = model_.make_region(zone);
@@ -117,8 +135,106 @@ void Sla::setup_zone() {
     model_.evaluate(u_, work_); // sizes the work state for the region calls
     model_.evaluate(u_, state_);
     model_.element_tensors(state_, tensors_);
+    if (!opt_.inner_zone.empty())
+        setup_inner();
+    if (outer_.cond)
+        return;
     // The pattern of S ∪ K_TT, the one of every later refactorisation (analysed once).
     solver_.factorize(add_upper(d0_, 1.0, k0_tt, 1.0));
+    update_seconds_at_factor_ = solver_.stats().update_s;
+}
+
+std::vector<std::uint8_t> Sla::with_rings(std::vector<std::uint8_t> t_el) const {
+    // T = the zone and two rings: the variable terms (pairs of the zone, many-body terms of
+    // their elements) live on the zone and one ring, and the state of the zone (its element
+    // tensors) depends on the displacements up to the second ring.
+    const std::size_t m = model_.pairs();
+    for (int ring = 0; ring < 2; ++ring) {
+        std::vector<std::uint8_t> next = t_el;
+        for (std::size_t p = 0; p < m; ++p)
+            if (t_el[model_.pair_i(p)] || t_el[model_.pair_j(p)])
+                next[model_.pair_i(p)] = next[model_.pair_j(p)] = 1;
+        t_el = std::move(next);
+    }
+    return t_el;
+}
+
+std::vector<double> Sla::t_rhs_raw() {
+    std::vector<double> ku(model_.dofs(), 0.0);
+    model_.apply(driven_unit(), ku, work_, op_region_);
+    std::vector<double> out(std::size_t(tdofs_.size()));
+    for (std::int64_t k = 0; k < tdofs_.size(); ++k)
+        out[k] = -ku[tdofs_.global[k]];
+    return out;
+}
+
+void Sla::setup_inner() {
+    // The current level (the zone's) is condensed once more, exactly as the full problem is onto
+    // the zone: its matrix S' = d0_ + K_TT(now) and right-hand side b̃_T(now) are those of a
+    // linear system like any other, and the inner zone's pairs alone change it from now on
+    // (docs/quasi_static.md §4.3).
+    const std::size_t n = model_.elements(), m = model_.pairs();
+    std::vector<std::uint8_t> inner = opt_.inner_zone;
+    inner.resize(n, 0);
+    std::vector<std::uint8_t> zone(n, 0); // the zone's elements: those of its state region
+    for (const int e : state_region_.core)
+        zone[e] = 1;
+    for (std::size_t e = 0; e < n; ++e)
+        inner[e] = inner[e] && zone[e];
+    const std::size_t count = std::size_t(std::count(inner.begin(), inner.end(), 1));
+    if (count == 0 || count == zone_count_)
+        return; // nothing, or the zone itself: one level
+    const std::vector<std::uint8_t> t_el = with_rings(inner);
+    FreeDofs t2(model_, t_el);
+    const std::int64_t n1 = tdofs_.size(), n2 = t2.size();
+    // A second level pays when it leaves out a good part of the zone's problem (a solve costs
+    // about the nonzeros of the factor; at 0.5 mm an inner problem of 64 % of the DOFs has 29 %
+    // of the nonzeros, as the top of the punch is left out); below a tenth, one level.
+    if (10 * (n1 - n2) < n1)
+        return;
+    std::vector<std::uint8_t> in_t2(std::size_t(n1), 0);
+    std::vector<std::int64_t> map2(std::size_t(n1), -1);
+    for (std::int64_t k = 0; k < n1; ++k) {
+        map2[k] = t2.index[tdofs_.global[k]];
+        in_t2[k] = map2[k] >= 0;
+    }
+    const std::vector<double> raw1 = t_rhs_raw();
+    std::vector<double> b1(static_cast<std::size_t>(n1));
+    for (std::int64_t k = 0; k < n1; ++k)
+        b1[k] = cond_->reduced_rhs()[k] + (raw1[k] - b0_t_[k]);
+    double b1_norm = 0;
+    for (const double v : b1)
+        b1_norm += v * v;
+    const SparseUpper k_now = assemble(model_, tdofs_, reg_);
+    auto cond2 = std::make_unique<Condensation>(add_upper(d0_, 1.0, k_now, 1.0), in_t2, b1);
+    const SparseUpper k2 = restrict_upper(k_now, map2, n2);
+    // The zone's level moves to outer_; the inner level becomes the current one.
+    outer_.cond = std::move(cond_);
+    outer_.tdofs = std::move(tdofs_);
+    outer_.op_region = std::move(op_region_);
+    outer_.state_region = std::move(state_region_);
+    outer_.d0 = std::move(d0_);
+    outer_.b0_t = std::move(b0_t_);
+    outer_.variable = std::move(variable_);
+    outer_.zone_count = zone_count_;
+    cond_ = std::move(cond2);
+    tdofs_ = std::move(t2);
+    op_region_ = model_.make_region(t_el);
+    state_region_ = model_.make_region(inner);
+    zone_count_ = count;
+    variable_.assign(m, 0);
+    for (std::size_t p = 0; p < m; ++p)
+        variable_[p] = inner[model_.pair_i(p)] && inner[model_.pair_j(p)];
+    for (std::int64_t k = 0; k < n2; ++k)
+        if (outer_.tdofs.global[cond_->t_free()[k]] != tdofs_.global[k])
+            throw std::logic_error("qs::Sla: inner T numbering mismatch");
+    d0_ = add_upper(cond_->schur(), 1.0, k2, -1.0);
+    load_norm_ = std::sqrt(b1_norm);
+    b0_t_.resize(std::size_t(n2));
+    for (std::int64_t k = 0; k < n2; ++k)
+        b0_t_[k] = raw1[cond_->t_free()[k]];
+    solver_.reset();
+    solver_.factorize(add_upper(d0_, 1.0, k2, 1.0));
     update_seconds_at_factor_ = solver_.stats().update_s;
 }
 
@@ -171,7 +287,7 @@ void Sla::linear_solve() {
     const FreeDofs& space = cond_ ? tdofs_ : free_;
     const std::int64_t nf = space.size();
     // Full-length work vectors: allocated once (with a zone, only their T region is used).
-    if (u1_.size() != ndof) {
+    if (ku_.size() != ndof) {
         u1_ = driven_unit();
         ku_.assign(ndof, 0.0);
         kv_.assign(ndof, 0.0);
@@ -231,7 +347,11 @@ void Sla::linear_solve() {
     // the remaining iterations use the full operator (docs/quasi_static.md §3.2).
     prepare_friction();
     solver_.solve(b, x);
-    const double tol = opt_.refinement_tolerance * std::sqrt(dot(b, b));
+    // Relative to the load: with an inner zone, that of the zone's problem (the inner right-hand
+    // side is the same load spread over the inner boundary, about 100 times smaller in norm at
+    // 0.25 mm, and the round-off of the solves does not shrink with it).
+    const double tol =
+        opt_.refinement_tolerance * (load_norm_ > 0 ? load_norm_ : std::sqrt(dot(b, b)));
     std::vector<std::vector<double>> P, Q;
     std::vector<double> q;
     bool full_op = false;
@@ -279,6 +399,9 @@ void Sla::linear_solve() {
         for (std::int64_t k = 0; k < nf; ++k)
             r[k] = b[k] - q[k];
         const bool ok = std::sqrt(dot(r, r)) <= tol;
+        if (!ok && std::getenv("MCAFRAC_QS_DEBUG"))
+            std::fprintf(stderr, "qs: confirm failed: |r| = %.3g of tol %.3g (full op %d)\n",
+                         std::sqrt(dot(r, r)), tol, int(full_op));
         if (!ok && !full_op) {
             full_op = true;
             P.clear(); // their images were taken with M, not A
@@ -364,33 +487,121 @@ void Sla::friction(const std::vector<double>& v, std::vector<double>& out) {
     });
 }
 
-void Sla::reactions() {
+void Sla::reactions(const Region* r) {
+    // The driven row's reaction from the state of the region's core (the zone) when given, so
+    // that it does not depend on when the deferred check runs; the support's from the full
+    // state only.
     const int comp = static_cast<int>(opt_.driven);
-    std::vector<double> f;
-    model_.internal_forces(state_, f);
-    force_ = support_ = 0;
-    for (const int e : opt_.driven_elements)
-        force_ -= f[3 * e + comp];
+    std::vector<double> f(r ? model_.dofs() : 0, 0.0);
+    model_.internal_forces(state_, f, r);
+    if (r || !cond_) {
+        force_ = 0;
+        for (const int e : opt_.driven_elements)
+            force_ -= f[3 * e + comp];
+    }
+    support_ = NAN;
+    if (r)
+        return;
+    support_ = 0;
     for (const int e : opt_.support_elements)
         support_ += f[3 * e + comp];
 }
 
-void Sla::expand_and_check() {
-    const std::int64_t nt = tdofs_.size();
-    std::vector<double> xt(nt), xf;
-    for (std::int64_t k = 0; k < nt; ++k)
-        xt[k] = u_[tdofs_.global[k]];
-    cond_->expand(xt, xf);
-    for (std::int64_t k = 0; k < free_.size(); ++k)
-        u_[free_.global[k]] = xf[k];
-    const ScopeTimer timer(times_.state);
-    model_.evaluate(u_, state_);
-    model_.element_tensors(state_, tensors_);
-    reactions();
-    for (std::size_t p = 0; p < model_.pairs(); ++p)
-        if (!variable_[p] && !model_.bonded(p) && model_.face(p) == Face::open &&
-            state_.sigma[p] < 0.0)
-            throw ZoneTooSmall(p, "an open face outside the breaking zone closes");
+void Sla::finish_zone_solve() {
+    // The solution on the zone's T DOFs (with an inner zone: from the inner T solution by the
+    // inner condensation's back substitution) and the state of the zone.
+    const Level* zone_level = outer_.cond ? &outer_ : nullptr;
+    const FreeDofs& t1 = zone_level ? zone_level->tdofs : tdofs_;
+    const Region& region = zone_level ? zone_level->state_region : state_region_;
+    std::vector<double> x1(std::size_t(t1.size()));
+    if (zone_level) {
+        const std::int64_t nt = tdofs_.size();
+        std::vector<double> xt(static_cast<std::size_t>(nt));
+        for (std::int64_t k = 0; k < nt; ++k)
+            xt[k] = u_[tdofs_.global[k]];
+        cond_->expand(xt, x1);
+        for (std::int64_t k = 0; k < t1.size(); ++k)
+            u_[t1.global[k]] = x1[k];
+        const ScopeTimer timer(times_.state);
+        model_.evaluate(u_, state_, &region);
+        model_.element_tensors(state_, tensors_, &region);
+        // An open face of the zone outside the inner zone that closes: the inner zone grows.
+        for (std::size_t p = 0; p < model_.pairs(); ++p)
+            if (zone_level->variable[p] && !variable_[p] && !model_.bonded(p) &&
+                model_.face(p) == Face::open && state_.sigma[p] < 0.0)
+                throw ZoneTooSmall(p, true, "an open face outside the inner zone closes");
+    } else {
+        for (std::int64_t k = 0; k < t1.size(); ++k)
+            x1[k] = u_[t1.global[k]];
+    }
+    reactions(&region); // the driven body is in the zone
+    ++solutions_;
+    pending_.push_back({std::move(x1), -1.0, solutions_});
+    if (opt_.check_batch <= 1)
+        check(); // the full state now; critical() compares the pairs outside at once
+}
+
+std::size_t Sla::outside_critical(double fmax) const {
+    // A bonded, breakable pair outside the zone at or within the tie margin of the zone's
+    // largest failure index would break now (or together with the zone's critical pairs).
+    const std::vector<std::uint8_t>& zone = outer_.cond ? outer_.variable : variable_;
+    for (std::size_t p = 0; p < model_.pairs(); ++p) {
+        if (zone[p] || !model_.bonded(p) || (opt_.rule.interface_only && !interface_[p]))
+            continue;
+        const double f = failure_index(p);
+        if (f > 0.0 && f >= fmax * (1.0 - opt_.tie))
+            return p;
+    }
+    return model_.pairs();
+}
+
+void Sla::check() {
+    if (pending_.empty() || !cond_)
+        return;
+    Condensation& c1 = outer_.cond ? *outer_.cond : *cond_;
+    const std::vector<std::uint8_t>& zone = outer_.cond ? outer_.variable : variable_;
+    std::vector<const std::vector<double>*> xs;
+    for (const Pending& q : pending_)
+        xs.push_back(&q.x);
+    std::vector<std::vector<double>> xf;
+    c1.expand(xs, xf); // one back substitution for all
+    const std::size_t last = pending_.size() - 1;
+    for (std::size_t k = 0; k < pending_.size(); ++k) {
+        for (std::int64_t q = 0; q < free_.size(); ++q)
+            u_[free_.global[q]] = xf[k][q];
+        {
+            const ScopeTimer timer(times_.state);
+            model_.evaluate(u_, state_);
+            model_.element_tensors(state_, tensors_);
+            reactions();
+        }
+        // A violation in the last solve can be mended in place (nothing has been done since);
+        // in an earlier one, the breaks after it were decided without it.
+        const bool late = k < last;
+        for (std::size_t p = 0; p < model_.pairs(); ++p)
+            if (!zone[p] && !model_.bonded(p) && model_.face(p) == Face::open &&
+                state_.sigma[p] < 0.0) {
+                pending_.clear();
+                throw ZoneTooSmall(p, false, "an open face outside the breaking zone closes", late);
+            }
+        if (pending_[k].fmax >= 0.0) {
+            const ScopeTimer timer(times_.criteria);
+            const std::size_t p = outside_critical(pending_[k].fmax);
+            if (p < model_.pairs()) {
+                pending_.clear();
+                throw ZoneTooSmall(p, false,
+                                   "a pair outside the breaking zone is the next to break", late);
+            }
+        }
+        checked_supports_.push_back({pending_[k].id, support_});
+    }
+    pending_.clear();
+}
+
+std::vector<std::pair<long, double>> Sla::take_checked_supports() {
+    std::vector<std::pair<long, double>> out;
+    out.swap(checked_supports_);
+    return out;
 }
 
 int Sla::solve() {
@@ -457,8 +668,12 @@ int Sla::solve() {
         }
         contact_changes_ += long(changes.size());
     }
-    if (cond_)
-        expand_and_check();
+    if (cond_) {
+        finish_zone_solve();
+    } else { // the full state is at hand: checked
+        ++solutions_;
+        checked_supports_.push_back({solutions_, support_});
+    }
     return it;
 }
 
@@ -466,28 +681,49 @@ double Sla::failure_index(std::size_t p) const {
     return model_.failure_index(state_, tensors_, p, opt_.rule);
 }
 
-double Sla::critical(std::vector<std::size_t>& pairs) const {
+double Sla::critical(std::vector<std::size_t>& pairs) {
     pairs.clear();
     if (!opt_.rule.enabled())
         return 0.0;
-    const ScopeTimer timer(times_.criteria);
-    std::vector<double> f(model_.pairs(), 0.0);
     double fmax = 0.0;
-    for (std::size_t p = 0; p < model_.pairs(); ++p) {
-        if (!model_.bonded(p) || (opt_.rule.interface_only && !interface_[p]))
-            continue;
-        f[p] = failure_index(p);
-        fmax = std::max(fmax, f[p]);
-    }
-    if (!(fmax > 0.0))
-        return 0.0;
-    for (std::size_t p = 0; p < model_.pairs(); ++p)
-        if (f[p] >= fmax * (1.0 - opt_.tie)) {
-            if (cond_ && !variable_[p])
-                throw ZoneTooSmall(p, "a pair outside the breaking zone is the next to break");
-            pairs.push_back(p);
+    {
+        const ScopeTimer timer(times_.criteria);
+        // The pairs of the zone (all without one); those outside are compared by check().
+        const std::vector<std::uint8_t>* zone =
+            !cond_ ? nullptr : (outer_.cond ? &outer_.variable : &variable_);
+        std::vector<double> f(model_.pairs(), 0.0);
+        for (std::size_t p = 0; p < model_.pairs(); ++p) {
+            if (!model_.bonded(p) || (opt_.rule.interface_only && !interface_[p]) ||
+                (zone && !(*zone)[p]))
+                continue;
+            f[p] = failure_index(p);
+            fmax = std::max(fmax, f[p]);
         }
-    return fmax;
+        if (fmax > 0.0)
+            for (std::size_t p = 0; p < model_.pairs(); ++p)
+                if (f[p] >= fmax * (1.0 - opt_.tie)) {
+                    if (cond_ && !variable_[p]) // in the zone, outside the inner zone
+                        throw ZoneTooSmall(p, true,
+                                           "a pair outside the inner zone is the next to break");
+                    pairs.push_back(p);
+                }
+    }
+    if (cond_) {
+        if (pending_.empty()) { // checked at the solve: the state is the full one
+            const ScopeTimer timer(times_.criteria);
+            const std::size_t p = outside_critical(fmax);
+            if (p < model_.pairs()) {
+                pairs.clear();
+                throw ZoneTooSmall(p, false,
+                                   "a pair outside the breaking zone is the next to break");
+            }
+        } else {
+            pending_.back().fmax = fmax;
+            if (std::int64_t(pending_.size()) >= opt_.check_batch)
+                check();
+        }
+    }
+    return fmax > 0.0 ? fmax : 0.0;
 }
 
 void Sla::break_pairs(const std::vector<std::size_t>& pairs) {

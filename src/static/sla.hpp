@@ -44,13 +44,27 @@ struct SlaOptions {
     /// condensed onto it (docs/quasi_static.md §4.2). A pair outside that becomes critical, or an
     /// open face outside that closes, raises ZoneTooSmall.
     std::vector<std::uint8_t> zone;
+    /// Inner zone (per element; empty = none; only with a zone, and cut to it): the zone's
+    /// problem is condensed once more onto it, so that the solves of every break are on the
+    /// small problem around the damage (docs/quasi_static.md §4.3). A pair of the zone outside
+    /// it that would break, or an open face that would close, raises ZoneTooSmall with `inner`.
+    std::vector<std::uint8_t> inner_zone;
+    /// Solves whose check outside the zone (the full field by back substitution, the criteria of
+    /// the pairs outside, the open faces outside) is deferred and done for several at once, with
+    /// one back substitution (docs/quasi_static.md §4.4); 1 = after every solve. A violation
+    /// found late raises ZoneTooSmall with `late`: the breaks since the last check are not the
+    /// uncondensed sequence, and the caller must start again with a larger zone.
+    int check_batch = 1;
 };
 
 /// A pair outside the breaking zone reached its threshold first, or an open face outside it
 /// closed: the zone must grow (the run would otherwise not be the exact one).
 struct ZoneTooSmall : std::runtime_error {
     std::size_t pair;
-    ZoneTooSmall(std::size_t p, const std::string& what) : std::runtime_error(what), pair(p) {}
+    bool inner; ///< the pair is in the (outer) zone: growing the inner zone is enough
+    bool late;  ///< found by a deferred check: the run since that solve must be redone
+    ZoneTooSmall(std::size_t p, bool in, const std::string& what, bool lt = false)
+        : std::runtime_error(what), pair(p), inner(in), late(lt) {}
 };
 
 /// Wall seconds of the parts of Sla that are not CHOLMOD calls (those are in SolverStats).
@@ -73,18 +87,33 @@ public:
 
     /// Bonded, breakable pairs whose failure index at the unit load is within `tie` of the
     /// largest; returns that largest index f_max (0 when nothing can break).
-    double critical(std::vector<std::size_t>& pairs) const;
+    /// With deferred checks (check_batch > 1) the pairs outside the zone are compared with it
+    /// later (check()); this call runs check() once check_batch solves are pending.
+    double critical(std::vector<std::size_t>& pairs);
+    /// Does the deferred checks of the pending solves (see SlaOptions::check_batch): afterwards
+    /// displacement(), state(), tensors() and support_force() are those of the whole sample
+    /// for the last solve. Raises ZoneTooSmall (late) on a violation.
+    void check();
+    /// Number of solve() calls so far; the id of the last solve's solution.
+    long solution_id() const { return solutions_; }
+    /// Support reactions of checked solutions not yet taken: (solution id, unit-load support
+    /// force), in solve order; cleared by the call.
+    std::vector<std::pair<long, double>> take_checked_supports();
     /// Failure index of pair p at the unit load (bonded pairs).
     double failure_index(std::size_t p) const;
     /// Replaces the breaking zone (empty: none) and condenses again at the current face states;
     /// call solve() afterwards. Exact at any time: what was broken so far was checked to be the
     /// uncondensed sequence (ZoneTooSmall is raised before a break, or by the solve it
     /// invalidates).
-    void set_zone(std::vector<std::uint8_t> zone);
+    void set_zone(std::vector<std::uint8_t> zone, std::vector<std::uint8_t> inner_zone = {});
+    /// Replaces the inner zone (empty: none) at the current face states, keeping the zone's
+    /// factorisation; exact in the same sense as set_zone. Call solve() afterwards.
+    void set_inner_zone(std::vector<std::uint8_t> inner_zone);
     /// Breaks the pairs (the factorisation is updated; call solve() afterwards).
     void break_pairs(const std::vector<std::size_t>& pairs);
 
-    /// Driven-row reaction (N/m) and support reaction for the unit displacement.
+    /// Driven-row reaction (N/m) and support reaction for the unit displacement (the latter NaN
+    /// while the solve's check is pending).
     double force() const { return force_; }
     double support_force() const { return support_; }
     /// True when every interface pair is unbonded and open.
@@ -96,11 +125,21 @@ public:
     const std::vector<Stress>& tensors() const { return tensors_; }
     const SolverStats& solver_stats() const { return solver_.stats(); }
     const SlaTimes& times() const { return times_; }
-    /// The condensation (nullptr without a zone).
-    const Condensation* condensation() const { return cond_.get(); }
+    /// The condensation onto the zone (nullptr without a zone).
+    const Condensation* condensation() const {
+        return outer_.cond ? outer_.cond.get() : cond_.get();
+    }
+    /// The condensation of the zone's problem onto the inner zone (nullptr without one).
+    const Condensation* inner_condensation() const { return outer_.cond ? cond_.get() : nullptr; }
     /// Elements in the zone, DOFs of the condensed problem (0, 0 without a zone).
-    std::size_t zone_elements() const { return zone_count_; }
-    std::int64_t condensed_dofs() const { return cond_ ? cond_->t_size() : 0; }
+    std::size_t zone_elements() const { return outer_.cond ? outer_.zone_count : zone_count_; }
+    std::int64_t condensed_dofs() const {
+        const Condensation* c = condensation();
+        return c ? c->t_size() : 0;
+    }
+    /// Elements in the inner zone, DOFs of its problem (0, 0 without one).
+    std::size_t inner_elements() const { return outer_.cond ? zone_count_ : 0; }
+    std::int64_t inner_dofs() const { return outer_.cond ? cond_->t_size() : 0; }
     long active_set_changes() const { return contact_changes_; }
     bool active_set_converged() const { return active_set_converged_; }
     /// Linear solves whose refinement (friction iteration) did not reach the tolerance.
@@ -116,12 +155,24 @@ public:
 private:
     void refactorize();
     void setup_zone();
+    /// Condenses the current (zone) level onto opt_.inner_zone at the current faces.
+    void setup_inner();
+    /// The T elements of a zone: the zone and two rings (see setup_zone).
+    std::vector<std::uint8_t> with_rings(std::vector<std::uint8_t> zone) const;
+    /// −K u₁ (the right-hand side before the prescribed DOFs are removed) on the T DOFs of the
+    /// current level, at the current faces.
+    std::vector<double> t_rhs_raw();
     /// Unit-displacement vector of the driven DOFs (per DOF).
     std::vector<double> driven_unit() const;
-    /// After a zone solve: the full solution, its state, and the zone check.
-    void expand_and_check();
-    /// force_ and support_ from the current (full) state.
-    void reactions();
+    /// After a zone solve: the solution on the zone's T, the zone's state, the driven-row
+    /// reaction, the inner zone's check; the check outside the zone is queued (check()).
+    void finish_zone_solve();
+    /// A bonded pair outside the zone that would break at the zone's largest failure index
+    /// fmax (the current state must be the full one); pairs() if none.
+    std::size_t outside_critical(double fmax) const;
+    /// force_ and support_ from the current state (full, or with a region exact on its core, for
+    /// force_ only).
+    void reactions(const Region* r = nullptr);
     void change_face(std::size_t p, Face f, bool unbond);
     void linear_solve();
     /// The sliding faces and their region, for friction().
@@ -150,14 +201,38 @@ private:
     LinearState friction_work_;
     std::vector<float> held_; ///< per pair: |σ| + |τ| when the cycle guard held it, 0 = free
     bool active_set_converged_ = true;
-    // Zone (condensed) mode.
+    // Zone (condensed) mode: the members below are those of the level the solves are on (the
+    // zone's, or with an inner zone the inner one's); outer_ holds the zone's level while an inner
+    // zone is in use (its condensation maps the zone's T solution to the full one).
+    struct Level {
+        std::unique_ptr<Condensation> cond;
+        FreeDofs tdofs;
+        Region op_region, state_region;
+        SparseUpper d0;
+        std::vector<double> b0_t;
+        std::vector<std::uint8_t> variable;
+        std::size_t zone_count = 0;
+    };
+    Level outer_;
+    double load_norm_ = 0; ///< with an inner zone: |b̃_T| of the zone's problem (solve tolerance)
+    /// A solve whose check outside the zone is pending: its solution on the zone's T DOFs, and
+    /// the largest failure index in the zone (−1 before critical()).
+    struct Pending {
+        std::vector<double> x;
+        double fmax = -1;
+        long id = 0;
+    };
+    std::vector<Pending> pending_;
+    std::vector<std::pair<long, double>> checked_supports_;
+    long solutions_ = 0;
     std::vector<std::uint8_t> variable_; ///< per pair: may change state (both elements in zone)
     std::size_t zone_count_ = 0;
     std::unique_ptr<Condensation> cond_;
     FreeDofs tdofs_;                  ///< T numbering per global DOF
     Region op_region_, state_region_; ///< cores: the T elements, the zone elements
-    SparseUpper d0_; ///< S − K_TT(initial faces, regularised), T numbering: S' = d0_ + K_TT(now)
-    std::vector<double> b0_t_;   ///< initial T part of the right-hand side
+    SparseUpper
+        d0_; ///< S − K_TT(faces at condensation, regularised), T numbering: S' = d0_ + K_TT(now)
+    std::vector<double> b0_t_;   ///< T part of −K u₁ at the condensation
     std::vector<double> zero_u_; ///< all-zero DOF vector, written and reset on T only
     LinearState work_;
     std::vector<double> u1_, ku_, kv_, uu_; ///< work vectors of linear_solve (per DOF)

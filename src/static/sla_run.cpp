@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 namespace fs = std::filesystem;
 
@@ -51,29 +52,48 @@ double peak_rss() {
     return 0.0;
 }
 
-/// The breaking zone of run.zone = "auto": every element of the driven body, and the elements of
-/// the other bodies within `margin` of the box around the interface pairs (the contact).
-std::vector<std::uint8_t> breaking_zone(const Simulation& sim, const Experiment& ex,
-                                        double margin) {
+/// The box around the elements of the interface pairs (the contact), and the distance of a point
+/// from it (0 inside).
+struct ContactBox {
+    double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+    explicit ContactBox(const Simulation& sim) {
+        for (std::size_t p = 0; p < sim.pr.m; ++p)
+            if (sim.pr.interface[p])
+                for (const int e : {sim.pr.i[p], sim.pr.j[p]}) {
+                    x0 = std::min(x0, sim.el.x_ref[e]);
+                    x1 = std::max(x1, sim.el.x_ref[e]);
+                    y0 = std::min(y0, sim.el.y_ref[e]);
+                    y1 = std::max(y1, sim.el.y_ref[e]);
+                }
+    }
+    double distance(double x, double y) const {
+        return std::hypot(std::max({x0 - x, 0.0, x - x1}), std::max({y0 - y, 0.0, y - y1}));
+    }
+};
+
+/// The breaking zone of run.zone = "auto": every element of the driven body (with
+/// `whole_driven_body`), and the elements within `margin` of the contact box.
+std::vector<std::uint8_t> breaking_zone(const Simulation& sim, const Experiment& ex, double margin,
+                                        bool whole_driven_body = true) {
     const Lattice& lat = sim.lattice();
     const std::size_t n = sim.el.n;
     std::vector<std::uint8_t> zone(n, 0);
     const int driven_body = lat.body.at(std::size_t(lat.groups.at(ex.driven_group).at(0)));
-    double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
-    for (std::size_t p = 0; p < sim.pr.m; ++p)
-        if (sim.pr.interface[p])
-            for (const int e : {sim.pr.i[p], sim.pr.j[p]}) {
-                x0 = std::min(x0, sim.el.x_ref[e]);
-                x1 = std::max(x1, sim.el.x_ref[e]);
-                y0 = std::min(y0, sim.el.y_ref[e]);
-                y1 = std::max(y1, sim.el.y_ref[e]);
-            }
-    for (std::size_t e = 0; e < n; ++e) {
-        const double dx = std::max({x0 - sim.el.x_ref[e], 0.0, sim.el.x_ref[e] - x1});
-        const double dy = std::max({y0 - sim.el.y_ref[e], 0.0, sim.el.y_ref[e] - y1});
-        zone[e] = lat.body[e] == driven_body || std::hypot(dx, dy) <= margin;
-    }
+    const ContactBox box(sim);
+    for (std::size_t e = 0; e < n; ++e)
+        zone[e] = (whole_driven_body && lat.body[e] == driven_body) ||
+                  box.distance(sim.el.x_ref[e], sim.el.y_ref[e]) <= margin;
     return zone;
+}
+
+/// The margin after a pair outside the zone was found: doubled, and at least enough to take in
+/// both elements of the pair and two more element sizes.
+double grown_margin(const Simulation& sim, double margin, std::size_t pair, double d) {
+    const ContactBox box(sim);
+    double need = 0;
+    for (const int e : {sim.pr.i[pair], sim.pr.j[pair]})
+        need = std::max(need, box.distance(sim.el.x_ref[e], sim.el.y_ref[e]));
+    return std::max(2 * margin, need + 2 * d);
 }
 
 } // namespace
@@ -97,151 +117,269 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     std::fprintf(stderr, ", quasi-static solver\n");
 
     qs::SlaOptions so = sla_options(ex);
-    // The breaking zone (docs/quasi_static.md §4.2), grown in place when a pair outside it would
-    // break, so that the result is the uncondensed one.
+    // The breaking zone (docs/quasi_static.md §4.2) and inside it the inner zone (§4.3), grown in
+    // place when a pair outside them would break, so that the result is the uncondensed one.
     bool any_interface = false;
     for (std::size_t p = 0; p < sim.pr.m && !any_interface; ++p)
         any_interface = sim.pr.interface[p] != 0;
-    bool use_zone = cfg.run.zone == "auto" && any_interface && sim.fracture().enabled();
+    bool use_zone = cfg.run.zone != "all" && any_interface && sim.fracture().enabled();
     double margin = cfg.run.zone_margin > 0 ? cfg.run.zone_margin : 0.5 * ex.contact_width;
-    int zone_growths = 0;
+    bool use_inner = use_zone && cfg.run.zone == "auto";
+    const double d = cfg.geometry.element_size;
+    // Automatic: a quarter of the zone's margin, and at least four elements.
+    double inner_margin =
+        cfg.run.inner_zone_margin > 0 ? cfg.run.inner_zone_margin : std::max(0.25 * margin, 4 * d);
+    int zone_growths = 0, inner_growths = 0;
     auto zone_for = [&](double mg) {
         std::vector<std::uint8_t> z;
         if (use_zone) {
             z = breaking_zone(sim, ex, mg);
             if (std::count(z.begin(), z.end(), 1) == std::ptrdiff_t(sim.el.n)) {
-                use_zone = false; // the zone covers the sample: no condensation
+                use_zone = use_inner = false; // the zone covers the sample: no condensation
                 z.clear();
             }
         }
         return z;
     };
-    so.zone = zone_for(margin);
-    qs::Sla sla(sim, so);
-    auto describe_zone = [&] {
-        if (sla.condensation())
-            std::fprintf(stderr,
-                         "mcafrac: breaking zone of %zu elements (margin %.4g m), condensed "
-                         "problem of %lld DOFs\n",
-                         sla.zone_elements(), margin, (long long)sla.condensed_dofs());
-        else if (zone_growths > 0)
-            std::fprintf(stderr, "mcafrac: the breaking zone is the whole sample\n");
+    // Empty once it would cover the zone (Sla then keeps one level).
+    auto inner_for = [&](double mg) {
+        std::vector<std::uint8_t> z;
+        if (use_inner)
+            z = breaking_zone(sim, ex, mg, false);
+        return z;
     };
-    describe_zone();
-    // Runs f (a solve or the search for the next break); a pair outside the zone that would
-    // break, or an open face outside it that would close, doubles the margin and condenses again
-    // at the current state, which is exact (docs/quasi_static.md §4.2).
-    auto guarded = [&](auto&& f) {
-        bool resolve = false; // after a growth: solve on the new zone (which may grow it again)
-        while (true) {
-            try {
-                if (resolve) {
-                    resolve = false;
-                    sla.solve();
-                }
-                return f();
-            } catch (const qs::ZoneTooSmall& z) {
-                const int i = sim.pr.i[z.pair], j = sim.pr.j[z.pair];
-                std::fprintf(stderr,
-                             "mcafrac: %s (pair %d-%d at x = %.4g m, y = %.4g m); the zone "
-                             "margin grows from %.4g m to %.4g m\n",
-                             z.what(), i, j, 0.5 * (sim.el.x_ref[i] + sim.el.x_ref[j]),
-                             0.5 * (sim.el.y_ref[i] + sim.el.y_ref[j]), margin, 2 * margin);
-                margin *= 2;
-                ++zone_growths;
-                sla.set_zone(zone_for(margin));
-                describe_zone();
-                resolve = true;
-            }
-        }
-    };
-    const double t_setup =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-
-    CsvWriter load((dir / "load.csv").string(), load_columns());
-    CsvWriter broken((dir / "broken_pairs.csv").string(), broken_pairs_columns());
-    PvdSeries element_series((dir / "elements.pvd").string());
-    PvdSeries pair_series((dir / "pairs.pvd").string());
+    so.check_batch = cfg.run.zone_check_batch;
+    const std::vector<std::uint8_t> bonded0 = sim.pr.bonded; // write_state changes them
+    std::unique_ptr<qs::Sla> sla_ptr;
     const int frames = cfg.output.snapshots;
-    int frame = 0;
-    long solves = 0, broken_total = 0;
     const double umax = cfg.run.max_displacement;
-    auto snapshot = [&](double u) {
-        qs::write_state(sla, u, sim);
-        write_frame(dir.string(), sim, time_at(ex.motion, u), cfg.output.pairs, frame,
-                    element_series, pair_series);
-    };
-    // Frames: the unloaded state, the first break, then one each time the displacement passes a
-    // multiple of max_displacement/(snapshots − 1), and the last state.
-    double next_frame_u = frames > 1 ? umax / (frames - 1) : 2 * umax;
-    auto record = [&](double u) {
-        const double f = u * sla.force(), s = u * sla.support_force();
-        // Linear elastic: the energy is half the work of the driven row (other prescribed
-        // displacements are zero).
-        load.row({double(solves), time_at(ex.motion, u), u, f, f / ex.contact_width, s, 0.0,
-                  0.5 * f * u, double(broken_total)});
-    };
-
-    guarded([&] { return sla.solve(); });
-    ++solves;
-    const double initial_stiffness = sla.force();
-    record(0.0);
-    if (frames > 0)
-        snapshot(0.0);
     // The explicit detachment rule: after bonds have broken, the force stays below
     // detachment_fraction × peak while the driven row moves on by v0 × detachment_hold.
     const double hold_u = ex.motion.velocity * ex.detachment_hold;
-    double peak = 0, u_peak = 0, u = 0, first_break_force = NAN;
-    std::string stop_reason = "max_displacement";
-    std::vector<std::size_t> crit;
-    while (true) {
-        const double fmax = guarded([&] { return sla.critical(crit); });
-        const double u_next = fmax > 0 ? std::max(u, 1.0 / fmax) : INFINITY;
-        if (u_next >= umax) {
-            u = umax;
-            if (umax * sla.force() > peak)
-                peak = umax * sla.force(), u_peak = umax;
-            record(u);
+    long solves = 0, broken_total = 0;
+    double peak = 0, u_peak = 0, u = 0, first_break_force = NAN, initial_stiffness = 0;
+    double t_setup = 0;
+    int restarts = 0;
+    std::string stop_reason;
+    // A pair outside the zone found by a deferred check (SlaOptions::check_batch) after later
+    // breaks were decided without it: the run starts again with a larger zone (exact, like the
+    // growth in place; docs/quasi_static.md §4.4).
+    for (;;) {
+        try {
+            sim.pr.bonded = bonded0;
+            so.zone = zone_for(margin);
+            so.inner_zone = inner_for(inner_margin);
+            sla_ptr.reset();
+            sla_ptr = std::make_unique<qs::Sla>(sim, so);
+            qs::Sla& sla = *sla_ptr;
+            if (use_inner && !sla.inner_condensation())
+                use_inner = false; // the inner zone is the zone
+            auto describe_zone = [&](bool outer = true) {
+                if (!outer) {
+                } else if (sla.condensation())
+                    std::fprintf(
+                        stderr,
+                        "mcafrac: breaking zone of %zu elements (margin %.4g m), condensed "
+                        "problem of %lld DOFs\n",
+                        sla.zone_elements(), margin, (long long)sla.condensed_dofs());
+                else if (zone_growths > 0)
+                    std::fprintf(stderr, "mcafrac: the breaking zone is the whole sample\n");
+                if (sla.inner_condensation())
+                    std::fprintf(
+                        stderr,
+                        "mcafrac: inner zone of %zu elements (margin %.4g m), problem of %lld "
+                        "DOFs\n",
+                        sla.inner_elements(), inner_margin, (long long)sla.inner_dofs());
+            };
+            describe_zone();
+            // Runs f (a solve or the search for the next break); a pair outside the inner zone (or
+            // the zone) that would break, or an open face outside it that would close, doubles the
+            // margin and condenses again at the current state, which is exact (docs/quasi_static.md
+            // §4.2).
+            // Load rows wait for the support reaction of their solve (known once it is checked).
+            struct Row {
+                long solution;
+                std::vector<double> values; ///< the support column is filled in later
+            };
+            std::vector<Row> rows;
+            auto guarded = [&](auto&& f) {
+                bool resolve =
+                    false; // after a growth: solve on the new zone (which may grow it again)
+                while (true) {
+                    try {
+                        if (resolve) {
+                            resolve = false;
+                            const long replaced = sla.solution_id();
+                            sla.solve();
+                            // The same state solved again on the grown zone: rows of the
+                            // replaced solve take this one's support reaction.
+                            for (Row& r : rows)
+                                if (r.solution == replaced)
+                                    r.solution = sla.solution_id();
+                        }
+                        return f();
+                    } catch (const qs::ZoneTooSmall& z) {
+                        if (z.late)
+                            throw; // the run starts again (below)
+                        const int i = sim.pr.i[z.pair], j = sim.pr.j[z.pair];
+                        const bool inner = z.inner && use_inner;
+                        double& mg = inner ? inner_margin : margin;
+                        const double grown = grown_margin(sim, mg, z.pair, d);
+                        std::fprintf(
+                            stderr,
+                            "mcafrac: %s (pair %d-%d at x = %.4g m, y = %.4g m); the %szone "
+                            "margin grows from %.4g m to %.4g m\n",
+                            z.what(), i, j, 0.5 * (sim.el.x_ref[i] + sim.el.x_ref[j]),
+                            0.5 * (sim.el.y_ref[i] + sim.el.y_ref[j]), inner ? "inner " : "", mg,
+                            grown);
+                        mg = grown;
+                        if (inner) {
+                            ++inner_growths;
+                            sla.set_inner_zone(inner_for(inner_margin));
+                        } else {
+                            ++zone_growths;
+                            const std::vector<std::uint8_t> z1 = zone_for(margin);
+                            sla.set_zone(z1, z1.empty() ? std::vector<std::uint8_t>{}
+                                                        : inner_for(inner_margin));
+                        }
+                        if (use_inner && !sla.inner_condensation())
+                            use_inner = false;
+                        describe_zone(!inner);
+                        resolve = true;
+                    }
+                }
+            };
+            t_setup =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+
+            CsvWriter load((dir / "load.csv").string(), load_columns());
+            CsvWriter broken((dir / "broken_pairs.csv").string(), broken_pairs_columns());
+            PvdSeries element_series((dir / "elements.pvd").string());
+            PvdSeries pair_series((dir / "pairs.pvd").string());
+            int frame = 0;
+            solves = broken_total = 0;
+            peak = u_peak = u = 0;
+            first_break_force = NAN;
+            stop_reason = "max_displacement";
+            auto snapshot = [&](double at) {
+                guarded([&] { sla.check(); }); // the full state
+                qs::write_state(sla, at, sim);
+                write_frame(dir.string(), sim, time_at(ex.motion, at), cfg.output.pairs, frame,
+                            element_series, pair_series);
+            };
+            // Frames: the unloaded state, the first break, then one each time the displacement
+            // passes a multiple of max_displacement/(snapshots − 1), and the last state.
+            double next_frame_u = frames > 1 ? umax / (frames - 1) : 2 * umax;
+            std::map<long, double> support_of; // solution id → unit support force
+            auto flush_rows = [&] {
+                for (const auto& [id, f] : sla.take_checked_supports())
+                    support_of[id] = f;
+                std::size_t done = 0;
+                for (Row& r : rows) {
+                    const auto it = support_of.find(r.solution);
+                    if (it == support_of.end())
+                        break;
+                    r.values[5] = r.values[2] * it->second;
+                    load.row(r.values);
+                    ++done;
+                }
+                rows.erase(rows.begin(), rows.begin() + std::ptrdiff_t(done));
+                // Later rows belong to the pending solves or later ones.
+                const long keep = rows.empty() ? sla.solution_id() : rows.front().solution;
+                support_of.erase(support_of.begin(), support_of.lower_bound(keep));
+            };
+            auto record = [&](double at) {
+                const double f = at * sla.force();
+                // Linear elastic: the energy is half the work of the driven row (other prescribed
+                // displacements are zero).
+                rows.push_back(
+                    {sla.solution_id(),
+                     {double(solves), time_at(ex.motion, at), at, f, f / ex.contact_width, NAN, 0.0,
+                      0.5 * f * at, double(broken_total)}});
+                flush_rows();
+            };
+
+            guarded([&] { return sla.solve(); });
+            ++solves;
+            initial_stiffness = sla.force();
+            record(0.0);
+            if (frames > 0)
+                snapshot(0.0);
+            std::vector<std::size_t> crit;
+            while (true) {
+                const double fmax = guarded([&] { return sla.critical(crit); });
+                flush_rows();
+                const double u_next = fmax > 0 ? std::max(u, 1.0 / fmax) : INFINITY;
+                if (u_next >= umax) {
+                    u = umax;
+                    if (umax * sla.force() > peak)
+                        peak = umax * sla.force(), u_peak = umax;
+                    record(u);
+                    break;
+                }
+                if (u_next > u) { // loading up to the next break (else it is already over-critical)
+                    u = u_next;
+                    record(u);
+                }
+                const double force_before = u * sla.force();
+                if (force_before > peak)
+                    peak = force_before, u_peak = u;
+                if (broken_total == 0)
+                    first_break_force = force_before;
+                const bool first = broken_total == 0;
+                if (frames > 0 && first) {
+                    snapshot(u);
+                }
+                for (const std::size_t p : crit)
+                    broken.line(broken_pair_line(sim, solves, time_at(ex.motion, u), p,
+                                                 u * sla.failure_index(p)));
+                sla.break_pairs(crit);
+                broken_total += long(crit.size());
+                guarded([&] { return sla.solve(); });
+                ++solves;
+                record(u);
+                if (frames > 1 && u >= next_frame_u) {
+                    snapshot(u);
+                    while (next_frame_u <= u)
+                        next_frame_u += umax / (frames - 1);
+                }
+                if (opt.progress && solves % 100 == 0)
+                    std::fprintf(stderr,
+                                 "mcafrac: %ld solves, u = %.4g m, F = %.4g N/m, broken %ld\n",
+                                 solves, u, u * sla.force(), broken_total);
+                if (cfg.run.stop_at_detachment &&
+                    (sla.interface_open() ||
+                     (u + hold_u) * sla.force() < cfg.run.detachment_fraction * peak)) {
+                    stop_reason = "detached";
+                    break;
+                }
+            }
+            if (frames > 0)
+                snapshot(u);
+            guarded([&] { sla.check(); }); // the pending solves, before the result is taken
+            flush_rows();
+            if (!rows.empty())
+                throw std::logic_error("quasi-static run: load rows without a checked solve");
+
             break;
-        }
-        if (u_next > u) { // loading up to the next break (else it is already over-critical)
-            u = u_next;
-            record(u);
-        }
-        const double force_before = u * sla.force();
-        if (force_before > peak)
-            peak = force_before, u_peak = u;
-        if (broken_total == 0)
-            first_break_force = force_before;
-        const bool first = broken_total == 0;
-        if (frames > 0 && first) {
-            snapshot(u);
-        }
-        for (const std::size_t p : crit)
-            broken.line(
-                broken_pair_line(sim, solves, time_at(ex.motion, u), p, u * sla.failure_index(p)));
-        sla.break_pairs(crit);
-        broken_total += long(crit.size());
-        guarded([&] { return sla.solve(); });
-        ++solves;
-        record(u);
-        if (frames > 1 && u >= next_frame_u) {
-            snapshot(u);
-            while (next_frame_u <= u)
-                next_frame_u += umax / (frames - 1);
-        }
-        if (opt.progress && solves % 100 == 0)
-            std::fprintf(stderr, "mcafrac: %ld solves, u = %.4g m, F = %.4g N/m, broken %ld\n",
-                         solves, u, u * sla.force(), broken_total);
-        if (cfg.run.stop_at_detachment &&
-            (sla.interface_open() ||
-             (u + hold_u) * sla.force() < cfg.run.detachment_fraction * peak)) {
-            stop_reason = "detached";
-            break;
+        } catch (const qs::ZoneTooSmall& z) {
+            if (!z.late)
+                throw;
+            const int i = sim.pr.i[z.pair], j = sim.pr.j[z.pair];
+            const double grown = grown_margin(sim, margin, z.pair, d);
+            std::fprintf(stderr,
+                         "mcafrac: %s (pair %d-%d at x = %.4g m, y = %.4g m), found by a "
+                         "deferred check; the zone margin grows from %.4g m to %.4g m and the "
+                         "run starts again\n",
+                         z.what(), i, j, 0.5 * (sim.el.x_ref[i] + sim.el.x_ref[j]),
+                         0.5 * (sim.el.y_ref[i] + sim.el.y_ref[j]), margin, grown);
+            margin = grown;
+            ++zone_growths;
+            ++restarts;
+            use_inner = use_zone && cfg.run.zone == "auto";
         }
     }
-    if (frames > 0)
-        snapshot(u);
+    qs::Sla& sla = *sla_ptr;
 
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
@@ -280,6 +418,8 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
         j["zone"] = {{"elements", sla.zone_elements()},
                      {"margin_m", margin},
                      {"growths", zone_growths},
+                     {"restarts", restarts},
+                     {"check_batch", so.check_batch},
                      {"condensed_dofs", sla.condensed_dofs()},
                      {"condensed_nonzeros", double(c->schur().row.size())},
                      {"boundary_dofs", c->gamma_size()},
@@ -290,8 +430,20 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                      {"cholmod_peak_bytes", c->peak_bytes()},
                      {"expansions", c->expansions()},
                      {"expand_seconds", c->expand_seconds()}};
+        if (const qs::Condensation* ci = sla.inner_condensation())
+            j["zone"]["inner"] = {{"elements", sla.inner_elements()},
+                                  {"margin_m", inner_margin},
+                                  {"growths", inner_growths},
+                                  {"dofs", sla.inner_dofs()},
+                                  {"boundary_dofs", ci->gamma_size()},
+                                  {"analyze_seconds", ci->analyze_seconds()},
+                                  {"factorize_seconds", ci->factor_seconds()},
+                                  {"factor_nonzeros", ci->nnz_factor()},
+                                  {"expand_seconds", ci->expand_seconds()}};
+        else
+            j["zone"]["inner"] = {{"growths", inner_growths}};
     } else {
-        j["zone"] = {{"elements", sim.el.n}, {"growths", zone_growths}};
+        j["zone"] = {{"elements", sim.el.n}, {"growths", zone_growths}, {"restarts", restarts}};
     }
     j["peak_rss_bytes"] = peak_rss();
     write_text_atomic((dir / "summary.json").string(), j.dump(2) + "\n");

@@ -25,20 +25,24 @@ namespace {
 /// and a threaded factorisation is 20× slower as soon as another process shares the cores
 /// (measured: 3.5 Gflop in 0.75 s on one thread, 15.4 s on two beside one busy process), which is
 /// the normal case of a study running two runs at once. Every CHOLMOD call uses one thread.
-class SingleBlasThread {
+/// BLAS threads of a CHOLMOD call (OpenBLAS follows omp_get_max_threads()). Small calls get one
+/// (docs/quasi_static.md §4.2); the few large, compute-bound ones (`large`: the condensation's
+/// factorisation, S_ΓΓ, batched back substitutions) get the OpenMP thread count when
+/// OMP_NUM_THREADS is set, as for the explicit solver (mcafrac study sets it to cores / jobs).
+class BlasThreads {
 public:
 #ifdef _OPENMP
-    SingleBlasThread() : saved_(omp_get_max_threads()) {
-        omp_set_num_threads(1);
+    explicit BlasThreads(bool large) : saved_(omp_get_max_threads()) {
+        omp_set_num_threads(large && std::getenv("OMP_NUM_THREADS") ? saved_ : 1);
     }
-    ~SingleBlasThread() {
+    ~BlasThreads() {
         omp_set_num_threads(saved_);
     }
 #else
-    SingleBlasThread() = default;
+    explicit BlasThreads(bool) {}
 #endif
-    SingleBlasThread(const SingleBlasThread&) = delete;
-    SingleBlasThread& operator=(const SingleBlasThread&) = delete;
+    BlasThreads(const BlasThreads&) = delete;
+    BlasThreads& operator=(const BlasThreads&) = delete;
 
 private:
     int saved_ = 1;
@@ -281,7 +285,7 @@ void CholmodSolver::factorize(const SparseUpper& a) {
         cholmod_l_free_factor(&impl_->L, &c);
     impl_->L = cholmod_l_copy_factor(impl_->symbolic, &c);
     {
-        const SingleBlasThread one;
+        const BlasThreads one(false);
         if (!cholmod_l_factorize(&A, impl_->L, &c) || c.status != CHOLMOD_OK)
             throw std::runtime_error(
                 "CHOLMOD factorisation failed (matrix not positive definite?)");
@@ -314,7 +318,7 @@ void CholmodSolver::solve(const std::vector<double>& b, std::vector<double>& x) 
     B.x = const_cast<double*>(b.data());
     B.xtype = CHOLMOD_REAL;
     B.dtype = CHOLMOD_DOUBLE;
-    const SingleBlasThread one;
+    const BlasThreads one(false);
     cholmod_dense* X = cholmod_l_solve(CHOLMOD_A, impl_->L, &B, &c);
     if (!X)
         throw std::runtime_error("CHOLMOD solve failed");
@@ -501,7 +505,7 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
     analyze_s_ = seconds_since(t0);
     t0 = std::chrono::steady_clock::now();
     {
-        const SingleBlasThread one;
+        const BlasThreads blas(true);
         if (!cholmod_l_factorize(&A, im.L, &c) || c.status != CHOLMOD_OK)
             throw std::runtime_error(
                 "CHOLMOD factorisation failed (matrix not positive definite?)");
@@ -515,7 +519,7 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
         bx[q] = b[im.p_free[q]];
     cholmod_dense* Z = nullptr;
     {
-        const SingleBlasThread one;
+        const BlasThreads one(false);
         Z = cholmod_l_solve(CHOLMOD_L, im.L, B, &c);
     }
     if (!Z)
@@ -544,7 +548,7 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
     // S_ΓΓ = L_ΓΓ L_ΓΓᵀ (upper triangle, column-major) and b̃_Γ = L_ΓΓ z_Γ.
     std::vector<double> sgg(std::size_t(ng) * std::size_t(ng), 0.0);
     if (ng > 0) {
-        const SingleBlasThread one;
+        const BlasThreads blas(true);
         const char uplo = 'U', trans = 'N';
         const int nn = int(ng), kk = int(ng);
         const double one_d = 1.0, zero_d = 0.0;
@@ -611,35 +615,57 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
 Condensation::~Condensation() = default;
 
 void Condensation::expand(const std::vector<double>& xt, std::vector<double>& x_free) {
+    std::vector<std::vector<double>> out;
+    expand({&xt}, out);
+    x_free = std::move(out[0]);
+}
+
+void Condensation::expand(const std::vector<const std::vector<double>*>& xts,
+                          std::vector<std::vector<double>>& x_free) {
     Impl& im = *impl_;
     cholmod_common& c = im.c;
     const auto t0 = std::chrono::steady_clock::now();
     const std::int64_t np = im.np, nr = im.nr, ng = np - nr, nt = t_size();
-    // V = [z_R; L_ΓΓᵀ x_Γ]; Lᵀ W = V gives W_Γ = x_Γ and W_R = L_RR⁻ᵀ (z_R − L_ΓRᵀ x_Γ).
-    cholmod_dense* V = cholmod_l_zeros(std::size_t(np), 1, CHOLMOD_REAL, &c);
-    double* v = static_cast<double*>(V->x);
-    std::copy(im.z.begin(), im.z.begin() + nr, v);
-    for (std::int64_t j = 0; j < ng; ++j) {
-        double sum = 0;
-        const double* col = im.lgg.data() + std::size_t(j) * std::size_t(ng);
-        for (std::int64_t i = j; i < ng; ++i)
-            sum += col[i] * xt[im.gamma_t[i]];
-        v[nr + j] = sum;
+    const std::size_t ncol = xts.size();
+    x_free.assign(ncol, {});
+    if (ncol == 0)
+        return;
+    // V = [z_R; L_ΓΓᵀ x_Γ] per column; Lᵀ W = V gives W_Γ = x_Γ and
+    // W_R = L_RR⁻ᵀ (z_R − L_ΓRᵀ x_Γ).
+    cholmod_dense* V = cholmod_l_zeros(std::size_t(np), ncol, CHOLMOD_REAL, &c);
+    for (std::size_t col = 0; col < ncol; ++col) {
+        const std::vector<double>& xt = *xts[col];
+        double* v = static_cast<double*>(V->x) + col * std::size_t(np);
+        std::copy(im.z.begin(), im.z.begin() + nr, v);
+        for (std::int64_t j = 0; j < ng; ++j) {
+            double sum = 0;
+            const double* lcol = im.lgg.data() + std::size_t(j) * std::size_t(ng);
+            for (std::int64_t i = j; i < ng; ++i)
+                sum += lcol[i] * xt[im.gamma_t[i]];
+            v[nr + j] = sum;
+        }
     }
-    const SingleBlasThread one;
-    cholmod_dense* W = cholmod_l_solve(CHOLMOD_Lt, im.L, V, &c);
+    cholmod_dense* W = nullptr;
+    {
+        const BlasThreads blas(true);
+        W = cholmod_l_solve(CHOLMOD_Lt, im.L, V, &c);
+    }
     if (!W)
         throw std::runtime_error("CHOLMOD solve failed");
-    const double* w = static_cast<const double*>(W->x);
-    x_free.assign(std::size_t(im.n), 0.0);
-    for (std::int64_t q = 0; q < nr; ++q)
-        x_free[im.p_free[q]] = w[q];
-    for (std::int64_t q = 0; q < nt; ++q) // the T solution itself (W_Γ equals it to round-off)
-        x_free[t_free_[q]] = xt[q];
+    for (std::size_t col = 0; col < ncol; ++col) {
+        const double* w = static_cast<const double*>(W->x) + col * std::size_t(np);
+        std::vector<double>& xf = x_free[col];
+        xf.assign(std::size_t(im.n), 0.0);
+        for (std::int64_t q = 0; q < nr; ++q)
+            xf[im.p_free[q]] = w[q];
+        const std::vector<double>& xt = *xts[col];
+        for (std::int64_t q = 0; q < nt; ++q) // the T solution itself (W_Γ equals it to round-off)
+            xf[t_free_[q]] = xt[q];
+    }
     cholmod_l_free_dense(&W, &c);
     cholmod_l_free_dense(&V, &c);
     expand_s_ += seconds_since(t0);
-    ++expansions_;
+    expansions_ += long(ncol);
 }
 
 } // namespace mcafrac::qs

@@ -119,6 +119,9 @@ public:
     const std::vector<double>& reduced_rhs() const { return bt_; }
     /// The full free-DOF solution for a T solution (x_T in the T numbering).
     void expand(const std::vector<double>& xt, std::vector<double>& x_free);
+    /// The same for several T solutions at once (one back substitution with as many columns).
+    void expand(const std::vector<const std::vector<double>*>& xts,
+                std::vector<std::vector<double>>& x_free);
 
     double factor_seconds() const { return factor_s_; }
     double analyze_seconds() const { return analyze_s_; }

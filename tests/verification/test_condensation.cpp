@@ -6,24 +6,29 @@
 #include "static/sla_run.hpp"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
 #include <vector>
 
 namespace mcafrac {
 namespace {
 
-Config small_punch(const std::string& mode, double e) {
-    char text[640];
+Config small_punch(const std::string& mode, double e, const std::string& run_extra = "",
+                   const std::string& fracture_extra = "") {
+    char text[900];
     std::snprintf(text, sizeof text,
                   "version = 1\n[geometry]\nelement_size = 1e-3\nhalf_space_width = 0.03\n"
                   "half_space_height = 0.014\npunch_width = 0.008\npunch_height = 0.006\n"
                   "[materials.punch]\nyoungs_modulus = %g\n[loading]\nmode = \"%s\"\n"
-                  "strain_rate = 0.3\n[fracture]\ncriterion = \"von_mises\"\n"
-                  "[run]\nmax_displacement = 1e-4\n",
-                  200e9 * e, mode.c_str());
+                  "strain_rate = 0.3\n[fracture]\ncriterion = \"von_mises\"\n%s"
+                  "[run]\nmax_displacement = 1e-4\n%s",
+                  200e9 * e, mode.c_str(), fracture_extra.c_str(), run_extra.c_str());
     return parse_config(text);
 }
 
@@ -39,11 +44,14 @@ struct History {
     std::vector<double> force;       ///< unit-displacement force after each solve (N/m per m)
     std::vector<double> support;     ///< support reaction after each solve
     std::vector<double> u0;          ///< displacement field of the first solve
+    int growths = 0;                 ///< zone growths (calls of `grow`)
 };
 
 /// Sequentially linear breaking for `breaks` steps, until the punch has come off (beyond, only the
-/// regularisation holds the loose punch, and the solution is its round-off).
-History run(qs::Sla& sla, int breaks) {
+/// regularisation holds the loose punch, and the solution is its round-off). A ZoneTooSmall is
+/// passed to `grow` (which changes the zone; the state is then solved again), or rethrown.
+History run(qs::Sla& sla, int breaks,
+            const std::function<void(const qs::ZoneTooSmall&)>& grow = nullptr) {
     History h;
     sla.solve();
     h.force.push_back(sla.force());
@@ -51,7 +59,19 @@ History run(qs::Sla& sla, int breaks) {
     h.u0 = sla.displacement();
     std::vector<std::size_t> crit;
     for (int k = 0; k < breaks; ++k) {
-        if (!(sla.critical(crit) > 0))
+        double f = 0;
+        try {
+            f = sla.critical(crit);
+        } catch (const qs::ZoneTooSmall& z) {
+            if (!grow)
+                throw;
+            ++h.growths;
+            grow(z);
+            sla.solve();
+            --k;
+            continue;
+        }
+        if (!(f > 0))
             break;
         h.broken.insert(h.broken.end(), crit.begin(), crit.end());
         sla.break_pairs(crit);
@@ -62,6 +82,19 @@ History run(qs::Sla& sla, int breaks) {
             break;
     }
     return h;
+}
+
+/// Elements of every body within `margin` of the contact box (an inner zone).
+std::vector<std::uint8_t> near_contact(const Experiment& ex, double margin) {
+    const Simulation& sim = *ex.sim;
+    const double a = 0.5 * ex.contact_width, top = 0.014;
+    std::vector<std::uint8_t> z(sim.el.n, 0);
+    for (std::size_t e = 0; e < sim.el.n; ++e) {
+        const double dx = std::max(std::abs(sim.el.x_ref[e]) - a, 0.0);
+        const double dy = std::abs(top - sim.el.y_ref[e]);
+        z[e] = std::hypot(dx, dy) <= margin;
+    }
+    return z;
 }
 
 /// Zone = the punch and the half-space within `margin` of the contact box.
@@ -152,31 +185,11 @@ TEST(Condensation, GrowingTheZoneMidRunKeepsTheSequence) {
         zo.zone[e] = zone_ex.sim->el.y_ref[e] > 0.014 + 0.003;
     qs::Sla zoned(*zone_ex.sim, zo);
     const History a = run(full, 40);
-    int growths = 0;
-    History b;
-    zoned.solve();
-    b.force.push_back(zoned.force());
-    std::vector<std::size_t> crit;
-    for (int k = 0; k < 40; ++k) {
-        double f = 0;
-        try {
-            f = zoned.critical(crit);
-        } catch (const qs::ZoneTooSmall&) {
-            ++growths;
-            zoned.set_zone(growths == 1 ? zone_of(zone_ex, 0.0) : std::vector<std::uint8_t>{});
-            zoned.solve();
-            --k;
-            continue;
-        }
-        if (!(f > 0))
-            break;
-        b.broken.insert(b.broken.end(), crit.begin(), crit.end());
-        zoned.break_pairs(crit);
-        zoned.solve();
-        b.force.push_back(zoned.force());
-        if (zoned.interface_open() || zoned.force() < 1e-6 * b.force[0])
-            break;
-    }
+    int grown = 0; // first the punch and one row, then the whole sample
+    const History b = run(zoned, 40, [&](const qs::ZoneTooSmall&) {
+        zoned.set_zone(grown++ == 0 ? zone_of(zone_ex, 0.0) : std::vector<std::uint8_t>{});
+    });
+    const int growths = b.growths;
     EXPECT_GE(growths, 1);
     ASSERT_EQ(a.broken, b.broken) << "after " << growths << " growths";
     for (std::size_t k = 0; k < a.force.size(); ++k)
@@ -227,6 +240,162 @@ TEST(ContactHold, SavesRoundsAndKeepsTheTensionPeak) {
                     peak[0], peak[1], changes[0], changes[1]);
     }
     EXPECT_GT(holds, 0); // the sample exercises the hold
+}
+
+// Two levels (docs/quasi_static.md §4.3): the zone's problem condensed once more onto an inner
+// zone is still exact. The inner zone starts too small and is grown in place (what `mcafrac run`
+// does), so both the inner condensation and its growth are checked against the full solve.
+TEST(Condensation, InnerZoneGivesTheSameSequence) {
+    for (const double e : {1.0, 10.0}) {
+        const Config cfg = small_punch("tension", e);
+        Experiment full_ex = build_experiment(cfg), zone_ex = build_experiment(cfg);
+        qs::Sla full(*full_ex.sim, options(full_ex));
+        qs::SlaOptions zo = options(zone_ex);
+        zo.zone = zone_of(zone_ex, 3e-3);
+        zo.inner_zone = near_contact(zone_ex, 1.1e-3);
+        qs::Sla zoned(*zone_ex.sim, zo);
+        ASSERT_NE(zoned.inner_condensation(), nullptr);
+        ASSERT_LT(zoned.inner_dofs(), zoned.condensed_dofs() / 2);
+        const History a = run(full, 40);
+        double margin = 1.1e-3;
+        const History b = run(zoned, 40, [&](const qs::ZoneTooSmall& z) {
+            EXPECT_TRUE(z.inner); // the zone itself is large enough
+            margin *= 2;
+            zoned.set_inner_zone(near_contact(zone_ex, margin));
+        });
+        const int growths = b.growths;
+        EXPECT_GE(growths, 1) << "e=" << e; // the growth in place is exercised
+        ASSERT_GE(a.broken.size(), 10u);
+        // Same pairs in each step (a tie group may come out in another order: the two factors
+        // eliminate differently, so mirror-image pairs differ in the last bits).
+        std::vector<std::size_t> sa = a.broken, sb = b.broken;
+        std::sort(sa.begin(), sa.end());
+        std::sort(sb.begin(), sb.end());
+        ASSERT_EQ(sa, sb) << "e=" << e;
+        // Solves: one per break step, plus one after each growth in b; compare the step ends
+        // (tolerance as in SameBreaksAndForcesAsTheFullSolve: exact up to elimination order).
+        ASSERT_EQ(a.force.size(), b.force.size()) << "e=" << e;
+        for (std::size_t k = 0; k < a.force.size(); ++k) {
+            EXPECT_NEAR(b.force[k], a.force[k], 1e-7 * a.force[0]) << "e=" << e << " solve " << k;
+            EXPECT_NEAR(b.support[k], a.support[k], 1e-7 * a.force[0]) << "solve " << k;
+        }
+        double du = 0, umax = 0;
+        for (std::size_t k = 0; k < a.u0.size(); ++k) {
+            du = std::max(du, std::abs(a.u0[k] - b.u0[k]));
+            umax = std::max(umax, std::abs(a.u0[k]));
+        }
+        EXPECT_LT(du, 1e-7 * umax);
+        std::printf("e=%g: %zu breaks, inner zone grown %d times, max |du| %.3g of %.3g\n", e,
+                    b.broken.size(), growths, du, umax);
+    }
+}
+
+// Deferred checks (SlaOptions::check_batch, docs/quasi_static.md §4.4): with a zone that is
+// large enough the batched checks change nothing (the support reactions arrive with the check);
+// with one that is too small the violation is still found, marked late when breaks followed.
+TEST(Condensation, DeferredChecksFindWhatImmediateChecksFind) {
+    const Config cfg = small_punch("tension", 1.0);
+    Experiment ex1 = build_experiment(cfg), ex8 = build_experiment(cfg);
+    qs::SlaOptions o1 = options(ex1), o8 = options(ex8);
+    o1.zone = zone_of(ex1, 3e-3);
+    o8.zone = zone_of(ex8, 3e-3);
+    o8.check_batch = 8;
+    qs::Sla s1(*ex1.sim, o1), s8(*ex8.sim, o8);
+    const History a = run(s1, 40);
+    std::vector<double> force8;
+    std::vector<std::size_t> broken8, crit;
+    s8.solve();
+    force8.push_back(s8.force());
+    EXPECT_TRUE(std::isnan(s8.support_force())); // pending
+    for (int k = 0; k < 40; ++k) {
+        if (!(s8.critical(crit) > 0))
+            break;
+        broken8.insert(broken8.end(), crit.begin(), crit.end());
+        s8.break_pairs(crit);
+        s8.solve();
+        force8.push_back(s8.force());
+        if (s8.interface_open() || s8.force() < 1e-6 * force8[0])
+            break;
+    }
+    s8.check();
+    const auto supports = s8.take_checked_supports();
+    EXPECT_EQ(broken8, a.broken);
+    ASSERT_EQ(supports.size(), a.support.size());
+    for (std::size_t k = 0; k < supports.size(); ++k) {
+        EXPECT_EQ(supports[k].first, long(k + 1));
+        // Same factorisations as the immediate checks. With batch 1 the criteria are taken from
+        // the full state, whose element tensors sum the faces in another order than the zone's:
+        // the load factors, and so the later forces, differ by round-off; the support also by
+        // that of the batched back substitution (BLAS-3 instead of BLAS-2), times the
+        // conditioning. 1e-9 of the initial force is far above both and far below any real
+        // difference (a missed or extra break changes the force by percents).
+        EXPECT_NEAR(supports[k].second, a.support[k], 1e-9 * a.force[0]) << "solve " << k;
+        EXPECT_NEAR(force8[k], a.force[k], 1e-9 * a.force[0]) << "solve " << k;
+    }
+
+    // Only the upper half of the punch: the contact corners, which break first, are outside.
+    for (const int batch : {1, 4}) {
+        Experiment ex = build_experiment(cfg);
+        qs::SlaOptions o = options(ex);
+        o.check_batch = batch;
+        o.zone.assign(ex.sim->el.n, 0);
+        for (std::size_t e = 0; e < ex.sim->el.n; ++e)
+            o.zone[e] = ex.sim->el.y_ref[e] > 0.014 + 0.003;
+        qs::Sla sla(*ex.sim, o);
+        sla.solve();
+        int breaks = 0;
+        bool late = false, thrown = false;
+        try {
+            for (; breaks < 10; ++breaks) {
+                if (!(sla.critical(crit) > 0))
+                    break;
+                sla.break_pairs(crit);
+                sla.solve();
+            }
+            sla.check();
+        } catch (const qs::ZoneTooSmall& z) {
+            thrown = true;
+            late = z.late;
+        }
+        EXPECT_TRUE(thrown) << "batch " << batch;
+        if (batch == 1) {
+            EXPECT_EQ(breaks, 0); // at the first critical(), in place
+            EXPECT_FALSE(late);
+        } else {
+            EXPECT_GE(breaks, 1); // breaks were made before the batch was checked
+            EXPECT_TRUE(late);
+        }
+    }
+}
+
+// The run driver: a zone so small that the deferred check finds a violation after later breaks
+// starts the run again with a larger zone, and the result is the uncondensed one. In shear the
+// half-space cracks below the contact, outside a zone of the punch and one row; frictionless, so
+// that the contact problem has one solution (docs/quasi_static.md §6 on friction in shear).
+TEST(Condensation, RunRestartsWhenADeferredCheckFails) {
+    namespace fs = std::filesystem;
+    const fs::path base = fs::temp_directory_path() / "mcafrac_test_condensation_restart";
+    fs::remove_all(base);
+    auto summary = [&](const std::string& name, const std::string& run_keys) {
+        const Config cfg =
+            small_punch("shear", 1.0, "solver = \"quasi_static\"\n" + run_keys, "friction = 0\n");
+        RunOptions ro;
+        ro.out_dir = (base / name).string();
+        ro.progress = false;
+        EXPECT_EQ(run_quasi_static(cfg, ro), 0);
+        std::ifstream in(base / name / "summary.json");
+        return nlohmann::json::parse(in);
+    };
+    const auto all = summary("all", "zone = \"all\"\n");
+    const auto small = summary("small", "zone_margin = 1e-6\nzone_check_batch = 64\n");
+    EXPECT_GE(small["zone"]["restarts"].get<int>(), 1);
+    EXPECT_EQ(small["broken_pairs"], all["broken_pairs"]);
+    EXPECT_NEAR(small["strength_Pa"].get<double>(), all["strength_Pa"].get<double>(),
+                1e-7 * all["strength_Pa"].get<double>());
+    std::printf("restarts %d, growths %d, strength %.9g / %.9g Pa\n",
+                small["zone"]["restarts"].get<int>(), small["zone"]["growths"].get<int>(),
+                small["strength_Pa"].get<double>(), all["strength_Pa"].get<double>());
+    fs::remove_all(base);
 }
 
 } // namespace
