@@ -83,6 +83,11 @@ add_test(NAME regression.study_resume
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_study.sh $<TARGET_FILE:mcafrac>
           ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/regression_study)
 set_tests_properties(regression.study_resume PROPERTIES LABELS regression TIMEOUT 300)
+# The quasi-static study's mesh-dependent rerun by exact scaling against running it.
+add_test(NAME regression.study_scaled_rerun
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_study_scaled.sh $<TARGET_FILE:mcafrac>
+          ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/study_scaled)
+set_tests_properties(regression.study_scaled_rerun PROPERTIES LABELS regression TIMEOUT 120)
 
 # Checkpoint/resume (issue 6): SIGKILL at seeded random points and resume, SIGTERM/SIGINT, and
 # the malformed-checkpoint catalogue; all bit-for-bit against an uninterrupted run.

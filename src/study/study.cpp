@@ -1,6 +1,7 @@
 #include "study/study.hpp"
 
 #include "app/signals.hpp"
+#include "core/criteria.hpp"
 #include "io/checkpoint.hpp"
 #include "io/config.hpp"
 #include "io/file.hpp"
@@ -131,7 +132,9 @@ struct RunSpec {
 struct RunResult {
     bool ok = false;
     double strength = 0, wall = 0, factor = 1;
+    double u_peak = 0; ///< displacement at the peak force (m)
     long broken = 0;
+    bool scaled = false; ///< derived from another run by exact scaling (not run)
 };
 
 std::string run_name(const std::string& mode, double e, double d, bool mesh) {
@@ -186,6 +189,7 @@ RunResult read_result(const fs::path& dir) {
         r.wall = j.value("wall_seconds", 0.0);
         r.broken = j.value("broken_pairs", 0L);
         r.factor = j.value("threshold_factor", 1.0);
+        r.u_peak = j.value("displacement_at_peak_m", 0.0);
     } catch (const std::exception&) {
         r.ok = false;
     }
@@ -414,7 +418,12 @@ StudySpec load_study(const std::string& path) {
         const toml::table* t = m->as_table();
         if (!t)
             throw ConfigError("study.mesh_dependent", "must be a table");
-        check_keys(*t, "study.mesh_dependent.", {"enabled", "size_exponent"});
+        check_keys(*t, "study.mesh_dependent.", {"enabled", "size_exponent", "scaled_rerun"});
+        if (const toml::node* sc = t->get("scaled_rerun")) {
+            if (!sc->is_boolean())
+                throw ConfigError("study.mesh_dependent.scaled_rerun", "must be true or false");
+            spec.scaled_rerun = *sc->value<bool>();
+        }
         if (const toml::node* en = t->get("enabled")) {
             if (!en->is_boolean())
                 throw ConfigError("study.mesh_dependent.enabled", "must be true or false");
@@ -528,10 +537,17 @@ int run_study(const StudySpec& spec, const StudyOptions& opt) {
     std::string runs_text = "name,mode,e,d,size_exponent,status\n";
     auto collect = [&](const std::vector<RunSpec>& runs) {
         for (const RunSpec& r : runs) {
-            const RunResult res = read_result(dir / "runs" / r.name);
+            const auto known = results.find(r.name); // a scaled rerun (not run)
+            const RunResult res = known != results.end() && known->second.scaled
+                                      ? known->second
+                                      : read_result(dir / "runs" / r.name);
             results[r.name] = res;
             runs_text += r.name + "," + r.mode + "," + fmt(r.e) + "," + fmt(r.d) + "," +
-                         fmt(r.lambda) + "," + (res.ok ? "completed" : "failed") + "\n";
+                         fmt(r.lambda) + "," +
+                         (res.scaled ? "scaled"
+                          : res.ok   ? "completed"
+                                     : "failed") +
+                         "\n";
             if (!res.ok)
                 continue;
             strength_text += r.mode + "," + fmt(r.e) + "," + fmt(r.d) + "," + fmt(res.strength) +
@@ -578,7 +594,31 @@ int run_study(const StudySpec& spec, const StudyOptions& opt) {
             r.sets.push_back("fracture.reference_size=" + fmt(spec.reference_size));
             rerun.push_back(r);
         }
-        const auto more = execute(rerun, spec, opt, progress, done_weight, done_runs, total_runs);
+        // Quasi-static: every strength of the criteria scales with Y(d), so every critical load
+        // factor scales by the same s = (d0/d)^λ; the breaks, their order and the peak are those
+        // of the constant-threshold run, the peak force × s (docs/quasi_static.md §7). Exact
+        // while the scaled peak comes before max_displacement (only the stopping rule, whose
+        // hold and max_displacement are displacements, does not scale).
+        std::vector<RunSpec> to_run;
+        for (const RunSpec& r : rerun) {
+            const RunResult& r0 = results[run_name(r.mode, r.e, r.d, false)];
+            const double s = size_factor(r.d, spec.reference_size, r.lambda);
+            if (base.run.solver == "quasi_static" && spec.scaled_rerun && r0.ok &&
+                s * r0.u_peak < base.run.max_displacement) {
+                RunResult res = r0;
+                res.strength = s * r0.strength;
+                res.factor = s;
+                res.u_peak = s * r0.u_peak;
+                res.wall = 0;
+                res.scaled = true;
+                results[r.name] = res;
+                done_weight += r.weight;
+                ++done_runs;
+            } else {
+                to_run.push_back(r);
+            }
+        }
+        const auto more = execute(to_run, spec, opt, progress, done_weight, done_runs, total_runs);
         if (StopSignals::pending() != 0)
             return interrupted();
         failed.insert(failed.end(), more.begin(), more.end());

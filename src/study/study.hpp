@@ -23,6 +23,9 @@ struct StudySpec {
     bool fitted_exponent = true;          ///< λ from this study's fit (per mode and e) …
     double size_exponent = 0.4;           ///< … or this value
     std::string solver = "explicit";      ///< run.solver of every run: "explicit" | "quasi_static"
+    /// Quasi-static runs: the mesh-dependent rerun by exact scaling of the constant-threshold
+    /// runs (docs/quasi_static.md §7) where that is exact, instead of running them again.
+    bool scaled_rerun = true;
 };
 
 /// Reads and validates a study file. Throws ConfigError naming the key.
