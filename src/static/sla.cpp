@@ -8,6 +8,8 @@
 #include <stdexcept>
 #include <tuple>
 
+#include <omp.h>
+
 namespace mcafrac::qs {
 
 namespace {
@@ -487,6 +489,24 @@ void Sla::friction(const std::vector<double>& v, std::vector<double>& out) {
     });
 }
 
+double Sla::support_reaction(const LinearState& st) const {
+    // Σ over the support elements of their internal force component: only the pairs incident
+    // to them contribute.
+    const int comp = static_cast<int>(opt_.driven);
+    double sum = 0;
+    for (const int e : opt_.support_elements)
+        for (const int* q = model_.incident_begin(e); q != model_.incident_end(e); ++q) {
+            const std::size_t p = std::size_t(*q);
+            if (model_.face(p) == Face::open)
+                continue;
+            const ops::FaceForce ff = ops::face_force(st.sigma_t[p], 0.0, st.tau_t[p], 0.0,
+                                                      model_.nx(p), model_.ny(p), model_.model().S);
+            const double fc = comp == 0 ? ff.fx : ff.fy;
+            sum += model_.pair_i(p) == e ? fc : -fc;
+        }
+    return sum;
+}
+
 void Sla::reactions(const Region* r) {
     // The driven row's reaction from the state of the region's core (the zone) when given, so
     // that it does not depend on when the deferred check runs; the support's from the full
@@ -499,12 +519,7 @@ void Sla::reactions(const Region* r) {
         for (const int e : opt_.driven_elements)
             force_ -= f[3 * e + comp];
     }
-    support_ = NAN;
-    if (r)
-        return;
-    support_ = 0;
-    for (const int e : opt_.support_elements)
-        support_ += f[3 * e + comp];
+    support_ = r ? NAN : support_reaction(state_);
 }
 
 void Sla::finish_zone_solve() {
@@ -541,14 +556,15 @@ void Sla::finish_zone_solve() {
         check(); // the full state now; critical() compares the pairs outside at once
 }
 
-std::size_t Sla::outside_critical(double fmax) const {
+std::size_t Sla::outside_critical(double fmax, const LinearState& st,
+                                  const std::vector<Stress>& tensors) const {
     // A bonded, breakable pair outside the zone at or within the tie margin of the zone's
     // largest failure index would break now (or together with the zone's critical pairs).
     const std::vector<std::uint8_t>& zone = outer_.cond ? outer_.variable : variable_;
     for (std::size_t p = 0; p < model_.pairs(); ++p) {
         if (zone[p] || !model_.bonded(p) || (opt_.rule.interface_only && !interface_[p]))
             continue;
-        const double f = failure_index(p);
+        const double f = model_.failure_index(st, tensors, p, opt_.rule);
         if (f > 0.0 && f >= fmax * (1.0 - opt_.tie))
             return p;
     }
@@ -558,6 +574,7 @@ std::size_t Sla::outside_critical(double fmax) const {
 void Sla::check() {
     if (pending_.empty() || !cond_)
         return;
+    const ScopeTimer timer(times_.check);
     Condensation& c1 = outer_.cond ? *outer_.cond : *cond_;
     const std::vector<std::uint8_t>& zone = outer_.cond ? outer_.variable : variable_;
     std::vector<const std::vector<double>*> xs;
@@ -565,36 +582,70 @@ void Sla::check() {
         xs.push_back(&q.x);
     std::vector<std::vector<double>> xf;
     c1.expand(xs, xf); // one back substitution for all
-    const std::size_t last = pending_.size() - 1;
-    for (std::size_t k = 0; k < pending_.size(); ++k) {
+    // Each solution's full state and checks are independent: with OMP_NUM_THREADS set, they
+    // run on that many threads (each with its own state), else on one.
+    const std::size_t count = pending_.size(), none = model_.pairs();
+    const int threads = std::getenv("OMP_NUM_THREADS")
+                            ? std::max(1, std::min(omp_get_max_threads(), int(count)))
+                            : 1;
+    struct Work {
+        std::vector<double> u;
+        LinearState state;
+        std::vector<Stress> tensors;
+    };
+    std::vector<Work> work(static_cast<std::size_t>(threads));
+    std::vector<std::size_t> closes(count, none), breaks(count, none);
+    std::vector<double> support(count, 0.0);
+    long last_done = -1; // the entry whose state is in work[last_owner]
+    int last_owner = 0;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (threads > 1)
+    for (std::size_t k = 0; k < count; ++k) {
+        Work& w = work[static_cast<std::size_t>(omp_get_thread_num())];
+        if (w.u.empty())
+            w.u = u_; // the prescribed DOFs (the unit displacement) and the layout
         for (std::int64_t q = 0; q < free_.size(); ++q)
-            u_[free_.global[q]] = xf[k][q];
-        {
-            const ScopeTimer timer(times_.state);
-            model_.evaluate(u_, state_);
-            model_.element_tensors(state_, tensors_);
-            reactions();
-        }
-        // A violation in the last solve can be mended in place (nothing has been done since);
-        // in an earlier one, the breaks after it were decided without it.
-        const bool late = k < last;
+            w.u[free_.global[q]] = xf[k][q];
+        model_.evaluate(w.u, w.state);
+        model_.element_tensors(w.state, w.tensors);
+        support[k] = support_reaction(w.state);
         for (std::size_t p = 0; p < model_.pairs(); ++p)
             if (!zone[p] && !model_.bonded(p) && model_.face(p) == Face::open &&
-                state_.sigma[p] < 0.0) {
-                pending_.clear();
-                throw ZoneTooSmall(p, false, "an open face outside the breaking zone closes", late);
+                w.state.sigma[p] < 0.0) {
+                closes[k] = p;
+                break;
             }
-        if (pending_[k].fmax >= 0.0) {
-            const ScopeTimer timer(times_.criteria);
-            const std::size_t p = outside_critical(pending_[k].fmax);
-            if (p < model_.pairs()) {
-                pending_.clear();
-                throw ZoneTooSmall(p, false,
-                                   "a pair outside the breaking zone is the next to break", late);
+        if (pending_[k].fmax >= 0.0)
+            breaks[k] = outside_critical(pending_[k].fmax, w.state, w.tensors);
+        if (k + 1 == count) {
+#pragma omp critical(mcafrac_sla_check)
+            {
+                last_done = long(k);
+                last_owner = omp_get_thread_num();
             }
         }
-        checked_supports_.push_back({pending_[k].id, support_});
     }
+    // The first violation in solve order. One in the last solve can be mended in place (nothing
+    // has been done since); in an earlier one, the breaks after it were decided without it.
+    for (std::size_t k = 0; k < count; ++k) {
+        const bool late = k + 1 < count;
+        if (closes[k] < none || breaks[k] < none) {
+            const std::size_t p = closes[k] < none ? closes[k] : breaks[k];
+            pending_.clear();
+            throw ZoneTooSmall(p, false,
+                               closes[k] < none
+                                   ? "an open face outside the breaking zone closes"
+                                   : "a pair outside the breaking zone is the next to break",
+                               late);
+        }
+        checked_supports_.push_back({pending_[k].id, support[k]});
+    }
+    // The full state of the last solve.
+    Work& w = work[static_cast<std::size_t>(last_owner)];
+    (void)last_done;
+    u_.swap(w.u);
+    state_ = std::move(w.state);
+    tensors_ = std::move(w.tensors);
+    support_ = support[count - 1];
     pending_.clear();
 }
 
@@ -711,7 +762,7 @@ double Sla::critical(std::vector<std::size_t>& pairs) {
     if (cond_) {
         if (pending_.empty()) { // checked at the solve: the state is the full one
             const ScopeTimer timer(times_.criteria);
-            const std::size_t p = outside_critical(fmax);
+            const std::size_t p = outside_critical(fmax, state_, tensors_);
             if (p < model_.pairs()) {
                 pairs.clear();
                 throw ZoneTooSmall(p, false,

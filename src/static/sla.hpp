@@ -73,7 +73,9 @@ struct SlaTimes {
     long ops = 0;        ///< their number
     double friction = 0; ///< Coulomb part F v of the operator, around the sliding faces
     double state = 0;    ///< evaluation of stresses and element tensors from a solution
-    double criteria = 0; ///< failure indices of every bonded pair (critical())
+    double criteria = 0; ///< failure indices of the zone's bonded pairs (critical())
+    double check = 0;    ///< deferred checks outside the zone (check(): back substitution, full
+                         ///< states, criteria of the pairs outside, support reactions)
 };
 
 class Sla {
@@ -168,8 +170,11 @@ private:
     /// reaction, the inner zone's check; the check outside the zone is queued (check()).
     void finish_zone_solve();
     /// A bonded pair outside the zone that would break at the zone's largest failure index
-    /// fmax (the current state must be the full one); pairs() if none.
-    std::size_t outside_critical(double fmax) const;
+    /// fmax in the full state `st` (with its element tensors); pairs() if none.
+    std::size_t outside_critical(double fmax, const LinearState& st,
+                                 const std::vector<Stress>& tensors) const;
+    /// Support reaction (unit load) of a state: the support elements' internal force component.
+    double support_reaction(const LinearState& st) const;
     /// force_ and support_ from the current state (full, or with a region exact on its core, for
     /// force_ only).
     void reactions(const Region* r = nullptr);

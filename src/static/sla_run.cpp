@@ -407,11 +407,10 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                            {"factorizations", st.factorizations},
                            {"solves", st.solves},
                            {"rank_one_updates", st.updates}};
-    j["sla_seconds"] = {{"operator", sla.times().op},
-                        {"operator_applications", sla.times().ops},
-                        {"friction", sla.times().friction},
-                        {"state", sla.times().state},
-                        {"criteria", sla.times().criteria}};
+    j["sla_seconds"] = {
+        {"operator", sla.times().op},       {"operator_applications", sla.times().ops},
+        {"friction", sla.times().friction}, {"state", sla.times().state},
+        {"criteria", sla.times().criteria}, {"check", sla.times().check}};
     j["factor_nonzeros"] = st.nnz_factor;
     j["cholmod_peak_bytes"] = st.peak_bytes;
     if (const qs::Condensation* c = sla.condensation()) {

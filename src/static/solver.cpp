@@ -25,10 +25,12 @@ namespace {
 /// and a threaded factorisation is 20× slower as soon as another process shares the cores
 /// (measured: 3.5 Gflop in 0.75 s on one thread, 15.4 s on two beside one busy process), which is
 /// the normal case of a study running two runs at once. Every CHOLMOD call uses one thread.
-/// BLAS threads of a CHOLMOD call (OpenBLAS follows omp_get_max_threads()). Small calls get one
-/// (docs/quasi_static.md §4.2); the few large, compute-bound ones (`large`: the condensation's
-/// factorisation, S_ΓΓ, batched back substitutions) get the OpenMP thread count when
-/// OMP_NUM_THREADS is set, as for the explicit solver (mcafrac study sets it to cores / jobs).
+/// BLAS threads of a CHOLMOD call (OpenBLAS follows omp_get_max_threads()). Calls get one
+/// (docs/quasi_static.md §4.2), except (`large`) the batched back substitutions of the deferred
+/// checks, which get the OpenMP thread count when OMP_NUM_THREADS is set, as for the explicit
+/// solver (mcafrac study sets it to cores / jobs). Their threads split the right-hand-side
+/// columns, so the results do not depend on the thread count (test DeferredChecks…); the
+/// factorisations stay on one thread, as a threaded one sums in another order.
 class BlasThreads {
 public:
 #ifdef _OPENMP
@@ -505,7 +507,7 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
     analyze_s_ = seconds_since(t0);
     t0 = std::chrono::steady_clock::now();
     {
-        const BlasThreads blas(true);
+        const BlasThreads blas(false);
         if (!cholmod_l_factorize(&A, im.L, &c) || c.status != CHOLMOD_OK)
             throw std::runtime_error(
                 "CHOLMOD factorisation failed (matrix not positive definite?)");
@@ -548,7 +550,7 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
     // S_ΓΓ = L_ΓΓ L_ΓΓᵀ (upper triangle, column-major) and b̃_Γ = L_ΓΓ z_Γ.
     std::vector<double> sgg(std::size_t(ng) * std::size_t(ng), 0.0);
     if (ng > 0) {
-        const BlasThreads blas(true);
+        const BlasThreads blas(false);
         const char uplo = 'U', trans = 'N';
         const int nn = int(ng), kk = int(ng);
         const double one_d = 1.0, zero_d = 0.0;

@@ -7,10 +7,12 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -331,6 +333,44 @@ TEST(Condensation, DeferredChecksFindWhatImmediateChecksFind) {
         // difference (a missed or extra break changes the force by percents).
         EXPECT_NEAR(supports[k].second, a.support[k], 1e-9 * a.force[0]) << "solve " << k;
         EXPECT_NEAR(force8[k], a.force[k], 1e-9 * a.force[0]) << "solve " << k;
+    }
+
+    // The checks of a batch on two threads (OMP_NUM_THREADS set): each solution's state is
+    // computed alone, so the results are those of one thread, bit for bit.
+    {
+        const char* saved = std::getenv("OMP_NUM_THREADS");
+        const std::string saved_value = saved ? saved : "";
+        const int saved_threads = omp_get_max_threads();
+        setenv("OMP_NUM_THREADS", "2", 1);
+        omp_set_num_threads(2);
+        Experiment ex2 = build_experiment(cfg);
+        qs::SlaOptions o2 = options(ex2);
+        o2.zone = zone_of(ex2, 3e-3);
+        o2.check_batch = 8;
+        qs::Sla s2(*ex2.sim, o2);
+        std::vector<std::size_t> broken2;
+        s2.solve();
+        for (int k = 0; k < 40; ++k) {
+            if (!(s2.critical(crit) > 0))
+                break;
+            broken2.insert(broken2.end(), crit.begin(), crit.end());
+            s2.break_pairs(crit);
+            s2.solve();
+            if (s2.interface_open() || s2.force() < 1e-6 * force8[0])
+                break;
+        }
+        s2.check();
+        const auto supports2 = s2.take_checked_supports();
+        if (saved)
+            setenv("OMP_NUM_THREADS", saved_value.c_str(), 1);
+        else
+            unsetenv("OMP_NUM_THREADS");
+        omp_set_num_threads(saved_threads);
+        EXPECT_EQ(broken2, broken8);
+        ASSERT_EQ(supports2.size(), supports.size());
+        for (std::size_t k = 0; k < supports.size(); ++k)
+            EXPECT_EQ(supports2[k].second, supports[k].second) << "solve " << k;
+        EXPECT_EQ(s2.displacement(), s8.displacement());
     }
 
     // Only the upper half of the punch: the contact corners, which break first, are outside.
