@@ -304,21 +304,10 @@ TEST(Condensation, DeferredChecksFindWhatImmediateChecksFind) {
     o8.check_batch = 8;
     qs::Sla s1(*ex1.sim, o1), s8(*ex8.sim, o8);
     const History a = run(s1, 40);
-    std::vector<double> force8;
-    std::vector<std::size_t> broken8, crit;
-    s8.solve();
-    force8.push_back(s8.force());
-    EXPECT_TRUE(std::isnan(s8.support_force())); // pending
-    for (int k = 0; k < 40; ++k) {
-        if (!(s8.critical(crit) > 0))
-            break;
-        broken8.insert(broken8.end(), crit.begin(), crit.end());
-        s8.break_pairs(crit);
-        s8.solve();
-        force8.push_back(s8.force());
-        if (s8.interface_open() || s8.force() < 1e-6 * force8[0])
-            break;
-    }
+    const History h8 = run(s8, 40);
+    const std::vector<double>& force8 = h8.force;
+    const std::vector<std::size_t>& broken8 = h8.broken;
+    EXPECT_TRUE(std::isnan(h8.support[0])); // pending
     s8.check();
     const auto supports = s8.take_checked_supports();
     EXPECT_EQ(broken8, a.broken);
@@ -348,17 +337,7 @@ TEST(Condensation, DeferredChecksFindWhatImmediateChecksFind) {
         o2.zone = zone_of(ex2, 3e-3);
         o2.check_batch = 8;
         qs::Sla s2(*ex2.sim, o2);
-        std::vector<std::size_t> broken2;
-        s2.solve();
-        for (int k = 0; k < 40; ++k) {
-            if (!(s2.critical(crit) > 0))
-                break;
-            broken2.insert(broken2.end(), crit.begin(), crit.end());
-            s2.break_pairs(crit);
-            s2.solve();
-            if (s2.interface_open() || s2.force() < 1e-6 * force8[0])
-                break;
-        }
+        const std::vector<std::size_t> broken2 = run(s2, 40).broken;
         s2.check();
         const auto supports2 = s2.take_checked_supports();
         if (saved)
@@ -384,6 +363,7 @@ TEST(Condensation, DeferredChecksFindWhatImmediateChecksFind) {
         qs::Sla sla(*ex.sim, o);
         sla.solve();
         int breaks = 0;
+        std::vector<std::size_t> crit;
         bool late = false, thrown = false;
         try {
             for (; breaks < 10; ++breaks) {
