@@ -25,26 +25,25 @@ namespace {
 /// and a threaded factorisation is 20× slower as soon as another process shares the cores
 /// (measured: 3.5 Gflop in 0.75 s on one thread, 15.4 s on two beside one busy process), which is
 /// the normal case of a study running two runs at once. Every CHOLMOD call uses one thread.
-/// BLAS threads of a CHOLMOD call (OpenBLAS follows omp_get_max_threads()). Calls get one
-/// (docs/quasi_static.md §4.2), except (`large`) the batched back substitutions of the deferred
-/// checks, which get the OpenMP thread count when OMP_NUM_THREADS is set, as for the explicit
-/// solver (mcafrac study sets it to cores / jobs). Their threads split the right-hand-side
-/// columns, so the results do not depend on the thread count (test DeferredChecks…); the
-/// factorisations stay on one thread, as a threaded one sums in another order.
-class BlasThreads {
+/// One BLAS thread for a CHOLMOD call (OpenBLAS follows omp_get_max_threads()): the solves of
+/// single vectors call BLAS-2 on small supernodes, where threads only add synchronisation; a
+/// threaded factorisation sums in another order (results would depend on the thread count); and
+/// threaded BLAS slows down 10–20× as soon as another process shares the cores
+/// (docs/quasi_static.md §4.2, "Threads").
+class SingleBlasThread {
 public:
 #ifdef _OPENMP
-    explicit BlasThreads(bool large) : saved_(omp_get_max_threads()) {
-        omp_set_num_threads(large && std::getenv("OMP_NUM_THREADS") ? saved_ : 1);
+    SingleBlasThread() : saved_(omp_get_max_threads()) {
+        omp_set_num_threads(1);
     }
-    ~BlasThreads() {
+    ~SingleBlasThread() {
         omp_set_num_threads(saved_);
     }
 #else
-    explicit BlasThreads(bool) {}
+    SingleBlasThread() = default;
 #endif
-    BlasThreads(const BlasThreads&) = delete;
-    BlasThreads& operator=(const BlasThreads&) = delete;
+    SingleBlasThread(const SingleBlasThread&) = delete;
+    SingleBlasThread& operator=(const SingleBlasThread&) = delete;
 
 private:
     int saved_ = 1;
@@ -287,7 +286,7 @@ void CholmodSolver::factorize(const SparseUpper& a) {
         cholmod_l_free_factor(&impl_->L, &c);
     impl_->L = cholmod_l_copy_factor(impl_->symbolic, &c);
     {
-        const BlasThreads one(false);
+        const SingleBlasThread one;
         if (!cholmod_l_factorize(&A, impl_->L, &c) || c.status != CHOLMOD_OK)
             throw std::runtime_error(
                 "CHOLMOD factorisation failed (matrix not positive definite?)");
@@ -320,7 +319,7 @@ void CholmodSolver::solve(const std::vector<double>& b, std::vector<double>& x) 
     B.x = const_cast<double*>(b.data());
     B.xtype = CHOLMOD_REAL;
     B.dtype = CHOLMOD_DOUBLE;
-    const BlasThreads one(false);
+    const SingleBlasThread one;
     cholmod_dense* X = cholmod_l_solve(CHOLMOD_A, impl_->L, &B, &c);
     if (!X)
         throw std::runtime_error("CHOLMOD solve failed");
@@ -507,7 +506,7 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
     analyze_s_ = seconds_since(t0);
     t0 = std::chrono::steady_clock::now();
     {
-        const BlasThreads blas(false);
+        const SingleBlasThread one;
         if (!cholmod_l_factorize(&A, im.L, &c) || c.status != CHOLMOD_OK)
             throw std::runtime_error(
                 "CHOLMOD factorisation failed (matrix not positive definite?)");
@@ -521,7 +520,7 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
         bx[q] = b[im.p_free[q]];
     cholmod_dense* Z = nullptr;
     {
-        const BlasThreads one(false);
+        const SingleBlasThread one;
         Z = cholmod_l_solve(CHOLMOD_L, im.L, B, &c);
     }
     if (!Z)
@@ -550,7 +549,7 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
     // S_ΓΓ = L_ΓΓ L_ΓΓᵀ (upper triangle, column-major) and b̃_Γ = L_ΓΓ z_Γ.
     std::vector<double> sgg(std::size_t(ng) * std::size_t(ng), 0.0);
     if (ng > 0) {
-        const BlasThreads blas(false);
+        const SingleBlasThread one;
         const char uplo = 'U', trans = 'N';
         const int nn = int(ng), kk = int(ng);
         const double one_d = 1.0, zero_d = 0.0;
@@ -649,7 +648,7 @@ void Condensation::expand(const std::vector<const std::vector<double>*>& xts,
     }
     cholmod_dense* W = nullptr;
     {
-        const BlasThreads blas(true);
+        const SingleBlasThread one;
         W = cholmod_l_solve(CHOLMOD_Lt, im.L, V, &c);
     }
     if (!W)
