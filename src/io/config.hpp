@@ -106,6 +106,11 @@ struct Config {
         /// Solves whose check outside the zone is done together (one back substitution for
         /// all; a violation found late restarts the run with a larger zone). ≥ 1
         int zone_check_batch = 16;
+        /// Quasi-static: BLAS threads of the zone's one-time factorisation and of the batched
+        /// back substitutions (≥ 1). Faster on an idle machine; the results then differ from one
+        /// thread's at round-off, and beside another busy process threaded BLAS is several
+        /// times slower.
+        int blas_threads = 1;
         bool operator==(const Run&) const = default;
     } run;
 

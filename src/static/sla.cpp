@@ -122,7 +122,7 @@ void Sla::setup_zone() {
         b[k] = -ku[free_.global[k]];
     {
         const SparseUpper k0 = assemble(model_, free_, reg_);
-        cond_ = std::make_unique<Condensation>(k0, in_t, b);
+        cond_ = std::make_unique<Condensation>(k0, in_t, b, opt_.blas_threads);
         k0_tt = restrict_upper(k0, tmap, nt);
     }
     d0_ = add_upper(cond_->schur(), 1.0, k0_tt, -1.0);
@@ -208,7 +208,8 @@ void Sla::setup_inner() {
     for (const double v : b1)
         b1_norm += v * v;
     const SparseUpper k_now = assemble(model_, tdofs_, reg_);
-    auto cond2 = std::make_unique<Condensation>(add_upper(d0_, 1.0, k_now, 1.0), in_t2, b1);
+    auto cond2 = std::make_unique<Condensation>(add_upper(d0_, 1.0, k_now, 1.0), in_t2, b1,
+                                                opt_.blas_threads);
     const SparseUpper k2 = restrict_upper(k_now, map2, n2);
     // The zone's level moves to outer_; the inner level becomes the current one.
     outer_.cond = std::move(cond_);

@@ -55,6 +55,9 @@ struct SlaOptions {
     /// found late raises ZoneTooSmall with `late`: the breaks since the last check are not the
     /// uncondensed sequence, and the caller must start again with a larger zone.
     int check_batch = 1;
+    /// BLAS threads of the condensations' factorisations and batched back substitutions
+    /// (run.blas_threads; docs/quasi_static.md §4.2, "Threads").
+    int blas_threads = 1;
 };
 
 /// A pair outside the breaking zone reached its threshold first, or an open face outside it

@@ -149,6 +149,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
         return z;
     };
     so.check_batch = cfg.run.zone_check_batch;
+    so.blas_threads = cfg.run.blas_threads;
     const std::vector<std::uint8_t> bonded0 = sim.pr.bonded; // write_state changes them
     std::unique_ptr<qs::Sla> sla_ptr;
     const int frames = cfg.output.snapshots;
@@ -174,15 +175,15 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
             qs::Sla& sla = *sla_ptr;
             if (use_inner && !sla.inner_condensation())
                 use_inner = false; // the inner zone is the zone
+            // The zone (with `outer`) and the inner zone, on stderr.
             auto describe_zone = [&](bool outer = true) {
-                if (!outer) {
-                } else if (sla.condensation())
+                if (outer && sla.condensation())
                     std::fprintf(
                         stderr,
                         "mcafrac: breaking zone of %zu elements (margin %.4g m), condensed "
                         "problem of %lld DOFs\n",
                         sla.zone_elements(), margin, (long long)sla.condensed_dofs());
-                else if (zone_growths > 0)
+                else if (outer && zone_growths > 0)
                     std::fprintf(stderr, "mcafrac: the breaking zone is the whole sample\n");
                 if (sla.inner_condensation())
                     std::fprintf(
@@ -192,16 +193,17 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                         sla.inner_elements(), inner_margin, (long long)sla.inner_dofs());
             };
             describe_zone();
-            // Runs f (a solve or the search for the next break); a pair outside the inner zone (or
-            // the zone) that would break, or an open face outside it that would close, doubles the
-            // margin and condenses again at the current state, which is exact (docs/quasi_static.md
-            // §4.2).
             // Load rows wait for the support reaction of their solve (known once it is checked).
             struct Row {
                 long solution;
                 std::vector<double> values; ///< the support column is filled in later
             };
             std::vector<Row> rows;
+            // Runs f (a solve, the search for the next break, a check); a pair outside the inner
+            // zone (or the zone) that would break, or an open face outside it that would close,
+            // grows the margin and condenses again at the current state, which is exact
+            // (docs/quasi_static.md §4.2–4.3). A late one (found by a deferred check after later
+            // breaks) goes on to the restart below.
             auto guarded = [&](auto&& f) {
                 bool resolve =
                     false; // after a growth: solve on the new zone (which may grow it again)

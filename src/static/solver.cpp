@@ -25,25 +25,26 @@ namespace {
 /// and a threaded factorisation is 20× slower as soon as another process shares the cores
 /// (measured: 3.5 Gflop in 0.75 s on one thread, 15.4 s on two beside one busy process), which is
 /// the normal case of a study running two runs at once. Every CHOLMOD call uses one thread.
-/// One BLAS thread for a CHOLMOD call (OpenBLAS follows omp_get_max_threads()): the solves of
-/// single vectors call BLAS-2 on small supernodes, where threads only add synchronisation; a
-/// threaded factorisation sums in another order (results would depend on the thread count); and
-/// threaded BLAS slows down 10–20× as soon as another process shares the cores
-/// (docs/quasi_static.md §4.2, "Threads").
-class SingleBlasThread {
+/// BLAS threads for the scope of a CHOLMOD call (OpenBLAS follows omp_get_max_threads()). One by
+/// default: the solves of single vectors call BLAS-2 on small supernodes, where threads only add
+/// synchronisation; a threaded factorisation sums in another order (results then depend on the
+/// thread count at round-off); and threaded BLAS slows down by an order of magnitude as soon as
+/// another process shares the cores (docs/quasi_static.md §4.2, "Threads"). The condensation's
+/// large calls take run.blas_threads.
+class BlasThreads {
 public:
 #ifdef _OPENMP
-    SingleBlasThread() : saved_(omp_get_max_threads()) {
-        omp_set_num_threads(1);
+    explicit BlasThreads(int n = 1) : saved_(omp_get_max_threads()) {
+        omp_set_num_threads(std::max(1, n));
     }
-    ~SingleBlasThread() {
+    ~BlasThreads() {
         omp_set_num_threads(saved_);
     }
 #else
-    SingleBlasThread() = default;
+    explicit BlasThreads(int = 1) {}
 #endif
-    SingleBlasThread(const SingleBlasThread&) = delete;
-    SingleBlasThread& operator=(const SingleBlasThread&) = delete;
+    BlasThreads(const BlasThreads&) = delete;
+    BlasThreads& operator=(const BlasThreads&) = delete;
 
 private:
     int saved_ = 1;
@@ -286,7 +287,7 @@ void CholmodSolver::factorize(const SparseUpper& a) {
         cholmod_l_free_factor(&impl_->L, &c);
     impl_->L = cholmod_l_copy_factor(impl_->symbolic, &c);
     {
-        const SingleBlasThread one;
+        const BlasThreads one;
         if (!cholmod_l_factorize(&A, impl_->L, &c) || c.status != CHOLMOD_OK)
             throw std::runtime_error(
                 "CHOLMOD factorisation failed (matrix not positive definite?)");
@@ -319,7 +320,7 @@ void CholmodSolver::solve(const std::vector<double>& b, std::vector<double>& x) 
     B.x = const_cast<double*>(b.data());
     B.xtype = CHOLMOD_REAL;
     B.dtype = CHOLMOD_DOUBLE;
-    const SingleBlasThread one;
+    const BlasThreads one;
     cholmod_dense* X = cholmod_l_solve(CHOLMOD_A, impl_->L, &B, &c);
     if (!X)
         throw std::runtime_error("CHOLMOD solve failed");
@@ -424,8 +425,8 @@ struct Condensation::Impl {
 };
 
 Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>& in_t,
-                           const std::vector<double>& b)
-    : impl_(new Impl) {
+                           const std::vector<double>& b, int blas_threads)
+    : impl_(new Impl), threads_(std::max(1, blas_threads)) {
     Impl& im = *impl_;
     cholmod_common& c = im.c;
     c.print = 0;
@@ -506,7 +507,7 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
     analyze_s_ = seconds_since(t0);
     t0 = std::chrono::steady_clock::now();
     {
-        const SingleBlasThread one;
+        const BlasThreads threads(threads_);
         if (!cholmod_l_factorize(&A, im.L, &c) || c.status != CHOLMOD_OK)
             throw std::runtime_error(
                 "CHOLMOD factorisation failed (matrix not positive definite?)");
@@ -520,7 +521,7 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
         bx[q] = b[im.p_free[q]];
     cholmod_dense* Z = nullptr;
     {
-        const SingleBlasThread one;
+        const BlasThreads one;
         Z = cholmod_l_solve(CHOLMOD_L, im.L, B, &c);
     }
     if (!Z)
@@ -549,7 +550,7 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
     // S_ΓΓ = L_ΓΓ L_ΓΓᵀ (upper triangle, column-major) and b̃_Γ = L_ΓΓ z_Γ.
     std::vector<double> sgg(std::size_t(ng) * std::size_t(ng), 0.0);
     if (ng > 0) {
-        const SingleBlasThread one;
+        const BlasThreads threads(threads_);
         const char uplo = 'U', trans = 'N';
         const int nn = int(ng), kk = int(ng);
         const double one_d = 1.0, zero_d = 0.0;
@@ -648,7 +649,7 @@ void Condensation::expand(const std::vector<const std::vector<double>*>& xts,
     }
     cholmod_dense* W = nullptr;
     {
-        const SingleBlasThread one;
+        const BlasThreads threads(threads_);
         W = cholmod_l_solve(CHOLMOD_Lt, im.L, V, &c);
     }
     if (!W)

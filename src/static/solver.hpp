@@ -103,9 +103,11 @@ private:
 class Condensation {
 public:
     /// `k` = K_ff (upper, free numbering), `in_t` flags the T DOFs (per free DOF), `b` = the
-    /// right-hand side whose R part stays fixed.
+    /// right-hand side whose R part stays fixed. `blas_threads`: BLAS threads of the
+    /// factorisation and of the batched back substitutions (run.blas_threads; the results then
+    /// differ from one thread's at round-off).
     Condensation(const SparseUpper& k, const std::vector<std::uint8_t>& in_t,
-                 const std::vector<double>& b);
+                 const std::vector<double>& b, int blas_threads = 1);
     ~Condensation();
     Condensation(const Condensation&) = delete;
     Condensation& operator=(const Condensation&) = delete;
@@ -142,6 +144,7 @@ private:
     double factor_s_ = 0, analyze_s_ = 0, expand_s_ = 0, nnz_ = 0, peak_ = 0, flops_ = 0;
     std::int64_t gamma_ = 0;
     long expansions_ = 0;
+    int threads_ = 1;
 };
 
 } // namespace mcafrac::qs
