@@ -125,7 +125,9 @@ public:
     bool interface_open() const;
 
     const StaticModel& model() const { return model_; }
-    const std::vector<double>& displacement() const { return u_; } ///< unit solution, per DOF
+    /// Unit solution, per DOF, and its state and element tensors: of the whole sample after
+    /// check() (or every solve with check_batch = 1), else exact on the zone only.
+    const std::vector<double>& displacement() const { return u_; }
     const LinearState& state() const { return state_; }
     const std::vector<Stress>& tensors() const { return tensors_; }
     const SolverStats& solver_stats() const { return solver_.stats(); }
