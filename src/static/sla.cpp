@@ -64,14 +64,7 @@ void Sla::set_inner_zone(std::vector<std::uint8_t> inner_zone) {
     if (opt_.zone.empty())
         throw std::logic_error("qs::Sla: an inner zone needs a zone");
     if (outer_.cond) { // back to the zone's level first
-        cond_ = std::move(outer_.cond);
-        tdofs_ = std::move(outer_.tdofs);
-        op_region_ = std::move(outer_.op_region);
-        state_region_ = std::move(outer_.state_region);
-        d0_ = std::move(outer_.d0);
-        b0_t_ = std::move(outer_.b0_t);
-        variable_ = std::move(outer_.variable);
-        zone_count_ = outer_.zone_count;
+        swap_level(outer_);
         outer_ = Level{};
     }
     opt_.inner_zone = std::move(inner_zone);
@@ -146,6 +139,21 @@ void Sla::setup_zone() {
     update_seconds_at_factor_ = solver_.stats().update_s;
 }
 
+void Sla::swap_level(Level& other) {
+    std::swap(cond_, other.cond);
+    std::swap(tdofs_, other.tdofs);
+    std::swap(op_region_, other.op_region);
+    std::swap(state_region_, other.state_region);
+    std::swap(d0_, other.d0);
+    std::swap(b0_t_, other.b0_t);
+    std::swap(variable_, other.variable);
+    std::swap(zone_count_, other.zone_count);
+}
+
+const std::vector<std::uint8_t>& Sla::zone_pairs() const {
+    return outer_.cond ? outer_.variable : variable_;
+}
+
 std::vector<std::uint8_t> Sla::with_rings(std::vector<std::uint8_t> t_el) const {
     // T = the zone and two rings: the variable terms (pairs of the zone, many-body terms of
     // their elements) live on the zone and one ring, and the state of the zone (its element
@@ -211,15 +219,8 @@ void Sla::setup_inner() {
     auto cond2 = std::make_unique<Condensation>(add_upper(d0_, 1.0, k_now, 1.0), in_t2, b1,
                                                 opt_.blas_threads);
     const SparseUpper k2 = restrict_upper(k_now, map2, n2);
-    // The zone's level moves to outer_; the inner level becomes the current one.
-    outer_.cond = std::move(cond_);
-    outer_.tdofs = std::move(tdofs_);
-    outer_.op_region = std::move(op_region_);
-    outer_.state_region = std::move(state_region_);
-    outer_.d0 = std::move(d0_);
-    outer_.b0_t = std::move(b0_t_);
-    outer_.variable = std::move(variable_);
-    outer_.zone_count = zone_count_;
+    // The zone's level moves to outer_ (empty until now); the inner level becomes the current one.
+    swap_level(outer_);
     cond_ = std::move(cond2);
     tdofs_ = std::move(t2);
     op_region_ = model_.make_region(t_el);
@@ -515,11 +516,9 @@ void Sla::reactions(const Region* r) {
     const int comp = static_cast<int>(opt_.driven);
     std::vector<double> f(r ? model_.dofs() : 0, 0.0);
     model_.internal_forces(state_, f, r);
-    if (r || !cond_) {
-        force_ = 0;
-        for (const int e : opt_.driven_elements)
-            force_ -= f[3 * e + comp];
-    }
+    force_ = 0;
+    for (const int e : opt_.driven_elements)
+        force_ -= f[3 * e + comp];
     support_ = r ? NAN : support_reaction(state_);
 }
 
@@ -561,7 +560,7 @@ std::size_t Sla::outside_critical(double fmax, const LinearState& st,
                                   const std::vector<Stress>& tensors) const {
     // A bonded, breakable pair outside the zone at or within the tie margin of the zone's
     // largest failure index would break now (or together with the zone's critical pairs).
-    const std::vector<std::uint8_t>& zone = outer_.cond ? outer_.variable : variable_;
+    const std::vector<std::uint8_t>& zone = zone_pairs();
     for (std::size_t p = 0; p < model_.pairs(); ++p) {
         if (zone[p] || !model_.bonded(p) || (opt_.rule.interface_only && !interface_[p]))
             continue;
@@ -577,7 +576,7 @@ void Sla::check() {
         return;
     const ScopeTimer timer(times_.check);
     Condensation& c1 = outer_.cond ? *outer_.cond : *cond_;
-    const std::vector<std::uint8_t>& zone = outer_.cond ? outer_.variable : variable_;
+    const std::vector<std::uint8_t>& zone = zone_pairs();
     std::vector<const std::vector<double>*> xs;
     for (const Pending& q : pending_)
         xs.push_back(&q.x);
@@ -593,12 +592,11 @@ void Sla::check() {
         std::vector<double> u;
         LinearState state;
         std::vector<Stress> tensors;
+        std::size_t entry = 0; ///< the pending solve whose state this is
     };
     std::vector<Work> work(static_cast<std::size_t>(threads));
     std::vector<std::size_t> closes(count, none), breaks(count, none);
     std::vector<double> support(count, 0.0);
-    long last_done = -1; // the entry whose state is in work[last_owner]
-    int last_owner = 0;
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (threads > 1)
     for (std::size_t k = 0; k < count; ++k) {
         Work& w = work[static_cast<std::size_t>(omp_get_thread_num())];
@@ -617,13 +615,7 @@ void Sla::check() {
             }
         if (pending_[k].fmax >= 0.0)
             breaks[k] = outside_critical(pending_[k].fmax, w.state, w.tensors);
-        if (k + 1 == count) {
-#pragma omp critical(mcafrac_sla_check)
-            {
-                last_done = long(k);
-                last_owner = omp_get_thread_num();
-            }
-        }
+        w.entry = k;
     }
     // The first violation in solve order. One in the last solve can be mended in place (nothing
     // has been done since); in an earlier one, the breaks after it were decided without it.
@@ -640,9 +632,9 @@ void Sla::check() {
         }
         checked_supports_.push_back({pending_[k].id, support[k]});
     }
-    // The full state of the last solve.
-    Work& w = work[static_cast<std::size_t>(last_owner)];
-    (void)last_done;
+    // The full state of the last solve (the last entry its thread did).
+    Work& w = *std::find_if(work.begin(), work.end(),
+                            [&](const Work& x) { return !x.u.empty() && x.entry + 1 == count; });
     u_.swap(w.u);
     state_ = std::move(w.state);
     tensors_ = std::move(w.tensors);
@@ -741,8 +733,7 @@ double Sla::critical(std::vector<std::size_t>& pairs) {
     {
         const ScopeTimer timer(times_.criteria);
         // The pairs of the zone (all without one); those outside are compared by check().
-        const std::vector<std::uint8_t>* zone =
-            !cond_ ? nullptr : (outer_.cond ? &outer_.variable : &variable_);
+        const std::vector<std::uint8_t>* zone = cond_ ? &zone_pairs() : nullptr;
         std::vector<double> f(model_.pairs(), 0.0);
         for (std::size_t p = 0; p < model_.pairs(); ++p) {
             if (!model_.bonded(p) || (opt_.rule.interface_only && !interface_[p]) ||

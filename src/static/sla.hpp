@@ -164,6 +164,11 @@ private:
     void setup_zone();
     /// Condenses the current (zone) level onto opt_.inner_zone at the current faces.
     void setup_inner();
+    /// Swaps the current level's members with `other` (moves a level in or out of outer_).
+    struct Level;
+    void swap_level(Level& other);
+    /// Pairs that may change state in the zone (the zone's level, also with an inner zone).
+    const std::vector<std::uint8_t>& zone_pairs() const;
     /// The T elements of a zone: the zone and two rings (see setup_zone).
     std::vector<std::uint8_t> with_rings(std::vector<std::uint8_t> zone) const;
     /// −K u₁ (the right-hand side before the prescribed DOFs are removed) on the T DOFs of the

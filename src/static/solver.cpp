@@ -20,11 +20,6 @@ namespace mcafrac::qs {
 
 namespace {
 
-/// One BLAS thread while in scope (OpenBLAS built with OpenMP follows omp_get_max_threads()).
-/// The supernodal solves call BLAS-2 on small blocks, where threads only add synchronisation;
-/// and a threaded factorisation is 20× slower as soon as another process shares the cores
-/// (measured: 3.5 Gflop in 0.75 s on one thread, 15.4 s on two beside one busy process), which is
-/// the normal case of a study running two runs at once. Every CHOLMOD call uses one thread.
 /// BLAS threads for the scope of a CHOLMOD call (OpenBLAS follows omp_get_max_threads()). One by
 /// default: the solves of single vectors call BLAS-2 on small supernodes, where threads only add
 /// synchronisation; a threaded factorisation sums in another order (results then depend on the
