@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <stdexcept>
 #include <tuple>
+#include <utility>
 
 #include <omp.h>
 
@@ -38,13 +39,27 @@ Sla::Sla(const Simulation& sim, SlaOptions opt)
     const Model& md = model_.model();
     const PairConstants k0 = md.pair_constants(0, 0);
     reg_ = opt_.regularization * md.S * k0.inv_c;
+    // The deferred checks beside the solves with two threads or more (docs/quasi_static.md
+    // §4.4); the explicit solver's rule for the default.
+    const int threads = opt_.check_threads > 0           ? opt_.check_threads
+                        : std::getenv("OMP_NUM_THREADS") ? omp_get_max_threads()
+                                                         : 1;
+    beside_ = threads >= 2 && opt_.check_batch > 1;
+    check_u_ = driven_unit();
     if (opt_.zone.empty())
         refactorize();
     else
         setup_zone();
 }
 
+Sla::~Sla() {
+    if (job_.valid())
+        job_.wait();
+}
+
 void Sla::set_zone(std::vector<std::uint8_t> zone, std::vector<std::uint8_t> inner_zone) {
+    wait_check(); // it reads the zone's condensation
+    gcr_.open = false;
     cond_.reset(); // its factor first: the new one may be large
     outer_ = Level{};
     solver_.reset();
@@ -63,6 +78,8 @@ void Sla::set_zone(std::vector<std::uint8_t> zone, std::vector<std::uint8_t> inn
 void Sla::set_inner_zone(std::vector<std::uint8_t> inner_zone) {
     if (opt_.zone.empty())
         throw std::logic_error("qs::Sla: an inner zone needs a zone");
+    wait_check();
+    gcr_.open = false;
     if (outer_.cond) { // back to the zone's level first
         swap_level(outer_);
         outer_ = Level{};
@@ -265,11 +282,14 @@ void Sla::change_face(std::size_t p, Face f, bool unbond) {
                 out.push_back(t[k]);
     };
     collect(old_terms);
+    gcr_.open = false; // the operator changes
     if (unbond)
         model_.unbond(p, f);
     else
         model_.set_face(p, f);
     collect(new_terms);
+    if (check_model_)
+        face_log_.push_back({p, f, std::int8_t(model_.slip_sign(p)), unbond});
     const SolverStats& st = solver_.stats();
     if (st.update_s - update_seconds_at_factor_ >
         opt_.refactor_time_ratio * st.factor_s / double(st.factorizations)) {
@@ -285,7 +305,7 @@ void Sla::change_face(std::size_t p, Face f, bool unbond) {
     }
 }
 
-void Sla::linear_solve() {
+void Sla::linear_solve(bool tight) {
     const std::size_t ndof = model_.dofs();
     // The unknowns: the free DOFs, or with a zone the T DOFs of the condensed problem.
     const FreeDofs& space = cond_ ? tdofs_ : free_;
@@ -299,16 +319,24 @@ void Sla::linear_solve() {
     }
     const std::vector<double>& u1 = u1_;
     std::vector<double>& ku = ku_;
-    std::vector<double> b(nf), x, r(nf);
-    if (!cond_) {
-        model_.apply(u1, ku);
-        for (std::int64_t k = 0; k < nf; ++k)
-            b[k] = -ku[free_.global[k]];
-    } else { // b̃_T of the initial faces plus the change of the T part of b
-        model_.apply(u1, ku, work_, op_region_);
-        for (std::int64_t k = 0; k < nf; ++k)
-            b[k] = cond_->reduced_rhs()[k] + (-ku[tdofs_.global[k]] - b0_t_[k]);
+    Gcr& g = gcr_;
+    const bool resume = tight && g.open && !g.tight && std::int64_t(g.b.size()) == nf;
+    if (!resume) {
+        g = Gcr{};
+        g.b.resize(std::size_t(nf));
+        g.r.resize(std::size_t(nf));
+        if (!cond_) {
+            model_.apply(u1, ku);
+            for (std::int64_t k = 0; k < nf; ++k)
+                g.b[k] = -ku[free_.global[k]];
+        } else { // b̃_T of the initial faces plus the change of the T part of b
+            model_.apply(u1, ku, work_, op_region_);
+            for (std::int64_t k = 0; k < nf; ++k)
+                g.b[k] = cond_->reduced_rhs()[k] + (-ku[tdofs_.global[k]] - b0_t_[k]);
+        }
     }
+    const std::vector<double>& b = g.b;
+    std::vector<double>&x = g.x, &r = g.r;
     // The full operator A v = K_ff v + diag(reg) v (Coulomb tractions of sliding faces
     // included), for the residual checks of the solve below.
     // With a zone: S' v = S v + (K_TT(current) − K_TT(initial)) v, the current part matrix-free
@@ -348,20 +376,21 @@ void Sla::linear_solve() {
     // updates, F the Coulomb tractions of the sliding faces, so A p_k = r_k + F p_k costs one
     // evaluation around the sliding faces instead of a full operator. Convergence is judged on
     // the true residual b − A x; should the factor's round-off keep it above the tolerance,
-    // the remaining iterations use the full operator (docs/quasi_static.md §3.2).
+    // the remaining iterations use the full operator (docs/quasi_static.md §3.2). A loose solve
+    // (for the active set) stops at the active-set tolerance without that confirmation.
     prepare_friction();
-    solver_.solve(b, x);
     // Relative to the load: with an inner zone, that of the zone's problem (the inner right-hand
     // side is the same load spread over the inner boundary, about 100 times smaller in norm at
     // 0.25 mm, and the round-off of the solves does not shrink with it).
-    const double tol =
-        opt_.refinement_tolerance * (load_norm_ > 0 ? load_norm_ : std::sqrt(dot(b, b)));
-    std::vector<std::vector<double>> P, Q;
+    const double load = load_norm_ > 0 ? load_norm_ : std::sqrt(dot(b, b));
+    const double tol = (tight ? opt_.refinement_tolerance
+                              : std::max(opt_.active_set_tolerance, opt_.refinement_tolerance)) *
+                       load;
+    std::vector<std::vector<double>>&P = g.P, &Q = g.Q;
     std::vector<double> q;
-    bool full_op = false;
     // q = A p for p = M⁻¹ rhs.
     auto image = [&](const std::vector<double>& pv, const std::vector<double>& rhs) {
-        if (full_op) {
+        if (g.full_op) {
             op(pv, q);
             return;
         }
@@ -369,9 +398,6 @@ void Sla::linear_solve() {
         for (std::int64_t k = 0; k < nf; ++k)
             q[k] += rhs[k];
     };
-    image(x, b);
-    for (std::int64_t k = 0; k < nf; ++k)
-        r[k] = b[k] - q[k];
     // Adds direction p (moved in, its image in q); updates x and r.
     auto add_direction = [&](std::vector<double>&& pv) {
         const double norm0 = std::sqrt(dot(q, q));
@@ -405,33 +431,40 @@ void Sla::linear_solve() {
         const bool ok = std::sqrt(dot(r, r)) <= tol;
         if (!ok && std::getenv("MCAFRAC_QS_DEBUG"))
             std::fprintf(stderr, "qs: confirm failed: |r| = %.3g of tol %.3g (full op %d)\n",
-                         std::sqrt(dot(r, r)), tol, int(full_op));
-        if (!ok && !full_op) {
-            full_op = true;
+                         std::sqrt(dot(r, r)), tol, int(g.full_op));
+        if (!ok && !g.full_op) {
+            g.full_op = true;
             P.clear(); // their images were taken with M, not A
             Q.clear();
         }
         return ok;
     };
-    bool converged = std::sqrt(dot(r, r)) <= tol && confirm();
-    int iterations = 0;
+    auto done = [&] { return std::sqrt(dot(r, r)) <= tol && (!tight || confirm()); };
+    if (!resume) {
+        solver_.solve(b, x);
+        image(x, b);
+        for (std::int64_t k = 0; k < nf; ++k)
+            r[k] = b[k] - q[k];
+    }
+    bool converged = done();
     std::vector<double> z, rhs;
-    while (!converged && iterations < opt_.max_refinement_iterations) {
+    while (!converged && g.iterations < opt_.max_refinement_iterations) {
         rhs = r;
         solver_.solve(rhs, z);
-        ++iterations;
+        ++g.iterations;
         image(z, rhs);
         add_direction(std::move(z));
         z = {};
-        if (std::sqrt(dot(r, r)) <= tol)
-            converged = confirm();
+        converged = done();
     }
-    if (!converged)
+    g.tight = tight;
+    g.open = true;
+    if (!converged && tight)
         ++unconverged_solves_;
     if (std::getenv("MCAFRAC_QS_DEBUG"))
-        std::fprintf(stderr, "qs: linear solve, %d GCR iterations, %zu sliding faces%s%s\n",
-                     iterations, slip_faces_.size(), full_op ? ", full operator" : "",
-                     converged ? "" : " (not converged)");
+        std::fprintf(stderr, "qs: linear solve, %d GCR iterations, %zu sliding faces%s%s%s\n",
+                     g.iterations, slip_faces_.size(), tight ? "" : ", loose",
+                     g.full_op ? ", full operator" : "", converged ? "" : " (not converged)");
     if (cond_) {
         // The state of the zone only (it depends on u within T); the rest after the active set.
         for (std::int64_t k = 0; k < nf; ++k)
@@ -491,20 +524,20 @@ void Sla::friction(const std::vector<double>& v, std::vector<double>& out) {
     });
 }
 
-double Sla::support_reaction(const LinearState& st) const {
+double Sla::support_reaction(const StaticModel& m, const LinearState& st) const {
     // Σ over the support elements of their internal force component: only the pairs incident
     // to them contribute.
     const int comp = static_cast<int>(opt_.driven);
     double sum = 0;
     for (const int e : opt_.support_elements)
-        for (const int* q = model_.incident_begin(e); q != model_.incident_end(e); ++q) {
+        for (const int* q = m.incident_begin(e); q != m.incident_end(e); ++q) {
             const std::size_t p = std::size_t(*q);
-            if (model_.face(p) == Face::open)
+            if (m.face(p) == Face::open)
                 continue;
-            const ops::FaceForce ff = ops::face_force(st.sigma_t[p], 0.0, st.tau_t[p], 0.0,
-                                                      model_.nx(p), model_.ny(p), model_.model().S);
+            const ops::FaceForce ff = ops::face_force(st.sigma_t[p], 0.0, st.tau_t[p], 0.0, m.nx(p),
+                                                      m.ny(p), m.model().S);
             const double fc = comp == 0 ? ff.fx : ff.fy;
-            sum += model_.pair_i(p) == e ? fc : -fc;
+            sum += m.pair_i(p) == e ? fc : -fc;
         }
     return sum;
 }
@@ -519,7 +552,7 @@ void Sla::reactions(const Region* r) {
     force_ = 0;
     for (const int e : opt_.driven_elements)
         force_ -= f[3 * e + comp];
-    support_ = r ? NAN : support_reaction(state_);
+    support_ = r ? NAN : support_reaction(model_, state_);
 }
 
 void Sla::finish_zone_solve() {
@@ -551,101 +584,218 @@ void Sla::finish_zone_solve() {
     }
     reactions(&region); // the driven body is in the zone
     ++solutions_;
-    pending_.push_back({std::move(x1), -1.0, solutions_});
+    if (!check_model_) { // the faces from now on are replayed on it for the checks
+        check_model_ = std::make_unique<StaticModel>(model_);
+        face_log_.clear();
+    }
+    pending_.push_back({std::move(x1), -1.0, solutions_, std::move(face_log_)});
+    face_log_.clear();
     if (opt_.check_batch <= 1)
         check(); // the full state now; critical() compares the pairs outside at once
 }
 
-std::size_t Sla::outside_critical(double fmax, const LinearState& st,
-                                  const std::vector<Stress>& tensors) const {
+std::size_t Sla::outside_critical(const StaticModel& m, double fmax, const LinearState& st,
+                                  const std::vector<Stress>& tensors,
+                                  const std::vector<std::uint8_t>& zone) const {
     // A bonded, breakable pair outside the zone at or within the tie margin of the zone's
     // largest failure index would break now (or together with the zone's critical pairs).
-    const std::vector<std::uint8_t>& zone = zone_pairs();
-    for (std::size_t p = 0; p < model_.pairs(); ++p) {
-        if (zone[p] || !model_.bonded(p) || (opt_.rule.interface_only && !interface_[p]))
+    for (std::size_t p = 0; p < m.pairs(); ++p) {
+        if (zone[p] || !m.bonded(p) || (opt_.rule.interface_only && !interface_[p]))
             continue;
-        const double f = model_.failure_index(st, tensors, p, opt_.rule);
+        const double f = m.failure_index(st, tensors, p, opt_.rule);
         if (f > 0.0 && f >= fmax * (1.0 - opt_.tie))
             return p;
     }
-    return model_.pairs();
+    return m.pairs();
+}
+
+Sla::Checked Sla::run_checks(std::vector<Pending> batch, const std::vector<std::uint8_t>& zone,
+                             Condensation* c1, Checked c) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<const std::vector<double>*> xs;
+    for (const Pending& q : batch)
+        xs.push_back(&q.x);
+    std::vector<std::vector<double>> xf;
+    c1->expand(xs, xf); // one back substitution for all
+    // Each solution on the faces it was solved with: the changes since the previous one are
+    // replayed on check_model_ (the pairs outside the zone never change, but the tensors of the
+    // zone's elements next to them do).
+    StaticModel& m = *check_model_;
+    std::vector<double>& u = c.u;
+    if (u.size() != check_u_.size())
+        u = check_u_; // the prescribed DOFs (the unit displacement); the free ones are set below
+    for (std::size_t k = 0; k < batch.size(); ++k) {
+        for (const FaceChange& ch : batch[k].changes) {
+            if (ch.unbond)
+                m.unbond(ch.p, ch.face);
+            else
+                m.set_face(ch.p, ch.face);
+            m.set_slip_sign(ch.p, ch.sign);
+        }
+        for (std::int64_t q = 0; q < free_.size(); ++q)
+            u[free_.global[q]] = xf[k][q];
+        m.evaluate(u, c.state);
+        m.element_tensors(c.state, c.tensors);
+        std::size_t bad = m.pairs();
+        for (std::size_t p = 0; p < m.pairs(); ++p)
+            if (!zone[p] && !m.bonded(p) && m.face(p) == Face::open && c.state.sigma[p] < 0.0) {
+                bad = p;
+                c.closes = true;
+                break;
+            }
+        if (bad == m.pairs() && batch[k].fmax >= 0.0)
+            bad = outside_critical(m, batch[k].fmax, c.state, c.tensors, zone);
+        if (bad < m.pairs()) { // check_model_ is behind now: resynchronised by apply_checked
+            c.violation = true;
+            c.bad_id = batch[k].id;
+            c.pair = bad;
+            break;
+        }
+        c.ids.push_back(batch[k].id);
+        c.support.push_back(support_reaction(m, c.state));
+    }
+    c.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return c;
+}
+
+void Sla::resync_check_model() {
+    if (check_model_)
+        *check_model_ = model_;
+    face_log_.clear();
+}
+
+void Sla::apply_checked(Checked& c) {
+    times_.check += c.seconds;
+    for (std::size_t k = 0; k < c.ids.size(); ++k)
+        checked_supports_.push_back({c.ids[k], c.support[k]});
+    if (c.violation) {
+        // One in the last solve can be mended in place (nothing has been done since); in an
+        // earlier one, the breaks after it were decided without it.
+        pending_.clear();
+        resync_check_model();
+        last_id_ = -1;
+        throw ZoneTooSmall(c.pair, false,
+                           c.closes ? "an open face outside the breaking zone closes"
+                                    : "a pair outside the breaking zone is the next to break",
+                           c.bad_id < solutions_);
+    }
+    if (!c.ids.empty()) {
+        last_id_ = c.ids.back();
+        last_support_ = c.support.back();
+        last_u_.swap(c.u);
+        std::swap(last_state_, c.state);
+        last_tensors_.swap(c.tensors);
+    }
+}
+
+Sla::Checked Sla::spare_state() {
+    Checked c;
+    c.u.swap(last_u_);
+    std::swap(c.state, last_state_);
+    c.tensors.swap(last_tensors_);
+    last_id_ = -1;
+    return c;
+}
+
+void Sla::wait_check() {
+    if (!job_.valid())
+        return;
+    const ScopeTimer timer(times_.check_wait);
+    waited_ = std::make_unique<Checked>(job_.get());
+}
+
+void Sla::collect(bool wait) {
+    if (waited_) {
+        const std::unique_ptr<Checked> c = std::move(waited_);
+        apply_checked(*c);
+    }
+    if (!job_.valid())
+        return;
+    if (!wait && job_.wait_for(std::chrono::seconds(0)) != std::future_status::ready)
+        return;
+    Checked c;
+    {
+        const ScopeTimer timer(times_.check_wait);
+        c = job_.get();
+    }
+    apply_checked(c);
 }
 
 void Sla::check() {
-    if (pending_.empty() || !cond_)
+    if (!cond_)
         return;
-    const ScopeTimer timer(times_.check);
-    Condensation& c1 = outer_.cond ? *outer_.cond : *cond_;
-    const std::vector<std::uint8_t>& zone = zone_pairs();
-    std::vector<const std::vector<double>*> xs;
-    for (const Pending& q : pending_)
-        xs.push_back(&q.x);
-    std::vector<std::vector<double>> xf;
-    c1.expand(xs, xf); // one back substitution for all
-    // Each solution's full state and checks are independent: with OMP_NUM_THREADS set, they
-    // run on that many threads (each with its own state), else on one.
-    const std::size_t count = pending_.size(), none = model_.pairs();
-    const int threads = std::getenv("OMP_NUM_THREADS")
-                            ? std::max(1, std::min(omp_get_max_threads(), int(count)))
-                            : 1;
-    struct Work {
-        std::vector<double> u;
-        LinearState state;
-        std::vector<Stress> tensors;
-        std::size_t entry = 0; ///< the pending solve whose state this is
-    };
-    std::vector<Work> work(static_cast<std::size_t>(threads));
-    std::vector<std::size_t> closes(count, none), breaks(count, none);
-    std::vector<double> support(count, 0.0);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (threads > 1)
-    for (std::size_t k = 0; k < count; ++k) {
-        Work& w = work[static_cast<std::size_t>(omp_get_thread_num())];
-        if (w.u.empty())
-            w.u = u_; // the prescribed DOFs (the unit displacement) and the layout
-        for (std::int64_t q = 0; q < free_.size(); ++q)
-            w.u[free_.global[q]] = xf[k][q];
-        model_.evaluate(w.u, w.state);
-        model_.element_tensors(w.state, w.tensors);
-        support[k] = support_reaction(w.state);
-        for (std::size_t p = 0; p < model_.pairs(); ++p)
-            if (!zone[p] && !model_.bonded(p) && model_.face(p) == Face::open &&
-                w.state.sigma[p] < 0.0) {
-                closes[k] = p;
-                break;
-            }
-        if (pending_[k].fmax >= 0.0)
-            breaks[k] = outside_critical(pending_[k].fmax, w.state, w.tensors);
-        w.entry = k;
+    collect(true);
+    if (!pending_.empty()) {
+        Condensation* c1 = outer_.cond ? outer_.cond.get() : cond_.get();
+        Checked c = run_checks(std::move(pending_), zone_pairs(), c1, spare_state());
+        pending_.clear();
+        apply_checked(c);
     }
-    // The first violation in solve order. One in the last solve can be mended in place (nothing
-    // has been done since); in an earlier one, the breaks after it were decided without it.
-    for (std::size_t k = 0; k < count; ++k) {
-        const bool late = k + 1 < count;
-        if (closes[k] < none || breaks[k] < none) {
-            const std::size_t p = closes[k] < none ? closes[k] : breaks[k];
-            pending_.clear();
-            throw ZoneTooSmall(p, false,
-                               closes[k] < none
-                                   ? "an open face outside the breaking zone closes"
-                                   : "a pair outside the breaking zone is the next to break",
-                               late);
-        }
-        checked_supports_.push_back({pending_[k].id, support[k]});
+    // The full state of the last solve.
+    if (last_id_ == solutions_) {
+        u_.swap(last_u_);
+        std::swap(state_, last_state_);
+        tensors_.swap(last_tensors_);
+        support_ = last_support_;
+        last_id_ = -1;
     }
-    // The full state of the last solve (the last entry its thread did).
-    Work& w = *std::find_if(work.begin(), work.end(),
-                            [&](const Work& x) { return !x.u.empty() && x.entry + 1 == count; });
-    u_.swap(w.u);
-    state_ = std::move(w.state);
-    tensors_ = std::move(w.tensors);
-    support_ = support[count - 1];
-    pending_.clear();
 }
 
 std::vector<std::pair<long, double>> Sla::take_checked_supports() {
     std::vector<std::pair<long, double>> out;
     out.swap(checked_supports_);
     return out;
+}
+
+std::vector<std::tuple<std::size_t, Face, int>> Sla::active_set_changes(int round, bool commit) {
+    // Contact active set (docs/quasi_static.md §3.2): a face is closed while its law stress is
+    // compressive; a closed face sticks while |τ| ≤ μ|σ|, else it slides frictionless.
+    std::vector<std::tuple<std::size_t, Face, int>> changes;
+    long violations = 0;
+    for (std::size_t p = 0; p < model_.pairs(); ++p) {
+        if (model_.bonded(p) || (cond_ && !variable_[p]))
+            continue;
+        const double s = state_.sigma[p], t = state_.tau[p];
+        const Face cur = model_.face(p);
+        Face want = cur;
+        if (!(s < 0.0))
+            want = Face::open;
+        else
+            want = std::abs(t) <= model_.model().friction * -s ? Face::stick : Face::slip;
+        const int sign = t < 0 ? -1 : 1;
+        const bool flip = want == Face::slip && cur == Face::slip && sign != model_.slip_sign(p);
+        const bool tightens = int(want) > int(cur) || flip;
+        // A face the cycle guard held in an earlier solve stays held while its law stresses
+        // have not doubled since (hysteresis): otherwise every later solve would repeat the
+        // same cycle before the guard ends it again.
+        const float size = float(std::abs(s) + std::abs(t));
+        if (tightens && held_[p] > 0.0f) {
+            if (size <= opt_.hold_growth * held_[p]) {
+                ++violations;
+                continue;
+            }
+            if (commit) {
+                held_[p] = 0.0f;
+                ++hold_releases_;
+            }
+        }
+        // After a few rounds only constraints are released (stick → slip → open), so that
+        // the iteration cannot cycle; what is left violated is counted, and the face held.
+        if (round > opt_.free_active_set_iterations && tightens) {
+            ++violations;
+            if (commit && opt_.hold_growth > 0.0f) {
+                if (held_[p] == 0.0f)
+                    ++holds_;
+                held_[p] = size;
+            }
+            continue;
+        }
+        if (want != cur || flip)
+            changes.push_back({p, want, sign});
+    }
+    if (commit)
+        active_set_violations_ += violations;
+    return changes;
 }
 
 int Sla::solve() {
@@ -655,50 +805,20 @@ int Sla::solve() {
     active_set_converged_ = false;
     while (it < opt_.max_active_set_iterations) {
         ++it;
-        linear_solve();
-        // Contact active set (docs/quasi_static.md §3.2): a face is closed while its law stress
-        // is compressive; a closed face sticks while |τ| ≤ μ|σ|, else it slides frictionless.
+        // The active set is judged on a loose solution first; once that asks for no change, the
+        // same iteration goes on to the tight tolerance and the faces are judged again.
+        const bool loose = opt_.active_set_tolerance > opt_.refinement_tolerance;
+        linear_solve(!loose);
         std::vector<std::tuple<std::size_t, Face, int>> changes;
-        for (std::size_t p = 0; p < model_.pairs(); ++p) {
-            if (model_.bonded(p) || (cond_ && !variable_[p]))
-                continue;
-            const double s = state_.sigma[p], t = state_.tau[p];
-            const Face cur = model_.face(p);
-            Face want = cur;
-            if (!(s < 0.0))
-                want = Face::open;
+        if (loose) {
+            changes = active_set_changes(it, false);
+            if (!changes.empty()) // committed: the same evaluation again, with its side effects
+                changes = active_set_changes(it, true);
             else
-                want = std::abs(t) <= model_.model().friction * -s ? Face::stick : Face::slip;
-            const int sign = t < 0 ? -1 : 1;
-            const bool flip =
-                want == Face::slip && cur == Face::slip && sign != model_.slip_sign(p);
-            const bool tightens = int(want) > int(cur) || flip;
-            // A face the cycle guard held in an earlier solve stays held while its law stresses
-            // have not doubled since (hysteresis): otherwise every later solve would repeat the
-            // same cycle before the guard ends it again.
-            const float size = float(std::abs(s) + std::abs(t));
-            if (tightens && held_[p] > 0.0f) {
-                if (size <= opt_.hold_growth * held_[p]) {
-                    ++active_set_violations_;
-                    continue;
-                }
-                held_[p] = 0.0f;
-                ++hold_releases_;
-            }
-            // After a few rounds only constraints are released (stick → slip → open), so that
-            // the iteration cannot cycle; what is left violated is counted, and the face held.
-            if (it > opt_.free_active_set_iterations && tightens) {
-                ++active_set_violations_;
-                if (opt_.hold_growth > 0.0f) {
-                    if (held_[p] == 0.0f)
-                        ++holds_;
-                    held_[p] = size;
-                }
-                continue;
-            }
-            if (want != cur || flip)
-                changes.push_back({p, want, sign});
+                linear_solve(true);
         }
+        if (changes.empty())
+            changes = active_set_changes(it, true);
         if (std::getenv("MCAFRAC_QS_DEBUG"))
             std::fprintf(stderr, "qs: active set iteration %d, %zu changes\n", it, changes.size());
         if (changes.empty()) {
@@ -709,6 +829,8 @@ int Sla::solve() {
             model_.set_slip_sign(p, sign);
             if (f != model_.face(p))
                 change_face(p, f, false);
+            else if (check_model_) // a slip reversal
+                face_log_.push_back({p, f, std::int8_t(sign), false});
         }
         contact_changes_ += long(changes.size());
     }
@@ -754,7 +876,7 @@ double Sla::critical(std::vector<std::size_t>& pairs) {
     if (cond_) {
         if (pending_.empty()) { // checked at the solve: the state is the full one
             const ScopeTimer timer(times_.criteria);
-            const std::size_t p = outside_critical(fmax, state_, tensors_);
+            const std::size_t p = outside_critical(model_, fmax, state_, tensors_, zone_pairs());
             if (p < model_.pairs()) {
                 pairs.clear();
                 throw ZoneTooSmall(p, false,
@@ -762,8 +884,21 @@ double Sla::critical(std::vector<std::size_t>& pairs) {
             }
         } else {
             pending_.back().fmax = fmax;
-            if (std::int64_t(pending_.size()) >= opt_.check_batch)
+            if (beside_) {
+                collect(false); // a violation found by the check beside the solves
+                if (std::int64_t(pending_.size()) >= opt_.check_batch) {
+                    collect(true); // one check at a time
+                    Condensation* c1 = outer_.cond ? outer_.cond.get() : cond_.get();
+                    job_ = std::async(std::launch::async, [this, c1, zone = zone_pairs(),
+                                                           buffers = spare_state(),
+                                                           batch = std::move(pending_)]() mutable {
+                        return run_checks(std::move(batch), zone, c1, std::move(buffers));
+                    });
+                    pending_.clear();
+                }
+            } else if (std::int64_t(pending_.size()) >= opt_.check_batch) {
                 check();
+            }
         }
     }
     return fmax > 0.0 ? fmax : 0.0;

@@ -7,6 +7,7 @@
 #include "static/solver.hpp"
 #include "static/stiffness.hpp"
 
+#include <future>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -30,6 +31,12 @@ struct SlaOptions {
     double refactor_time_ratio = 1.0;
     /// Iterative refinement until the residual is below this fraction of the right-hand side.
     double refinement_tolerance = 1e-8;
+    /// The contact active set is first judged on the solution at this looser tolerance; the
+    /// solve goes on to refinement_tolerance (the same iteration, resumed) once that solution
+    /// asks for no change, and the active set is judged again (docs/quasi_static.md §3.2).
+    /// After one solve of the factor the residual is typically 10⁻⁵ of the load, so the rounds
+    /// that change faces cost one solve each instead of 5–12. 0 = every round tight.
+    double active_set_tolerance = 1e-6;
     int max_refinement_iterations = 15;
     int max_active_set_iterations = 50;
     /// Active-set rounds in which faces may also close or stick again (then only release).
@@ -55,6 +62,10 @@ struct SlaOptions {
     /// found late raises ZoneTooSmall with `late`: the breaks since the last check are not the
     /// uncondensed sequence, and the caller must start again with a larger zone.
     int check_batch = 1;
+    /// Threads for the deferred checks: with 2 or more, each batch is checked on a second thread
+    /// while the solves go on (docs/quasi_static.md §4.4); 0 = the explicit solver's rule
+    /// (omp_get_max_threads() when OMP_NUM_THREADS is set, else 1).
+    int check_threads = 0;
     /// BLAS threads of the condensations' factorisations and batched back substitutions
     /// (run.blas_threads; docs/quasi_static.md §4.2, "Threads").
     int blas_threads = 1;
@@ -72,19 +83,24 @@ struct ZoneTooSmall : std::runtime_error {
 
 /// Wall seconds of the parts of Sla that are not CHOLMOD calls (those are in SolverStats).
 struct SlaTimes {
-    double op = 0;       ///< matrix-free applications of the full operator A (T region + S)
-    long ops = 0;        ///< their number
-    double friction = 0; ///< Coulomb part F v of the operator, around the sliding faces
-    double state = 0;    ///< evaluation of stresses and element tensors from a solution
-    double criteria = 0; ///< failure indices of the zone's bonded pairs (critical())
-    double check = 0;    ///< deferred checks outside the zone (check(): back substitution, full
-                         ///< states, criteria of the pairs outside, support reactions)
+    double op = 0;         ///< matrix-free applications of the full operator A (T region + S)
+    long ops = 0;          ///< their number
+    double friction = 0;   ///< Coulomb part F v of the operator, around the sliding faces
+    double state = 0;      ///< evaluation of stresses and element tensors from a solution
+    double criteria = 0;   ///< failure indices of the zone's bonded pairs (critical())
+    double check = 0;      ///< deferred checks outside the zone (check(): back substitution, full
+                           ///< states, criteria of the pairs outside, support reactions); on the
+                           ///< second thread when the checks run beside the solves
+    double check_wait = 0; ///< time the solves waited for a check running beside them
 };
 
 class Sla {
 public:
     /// `sim` supplies the sample (reference geometry, prescribed flags, bonded flags).
     Sla(const Simulation& sim, SlaOptions opt);
+    ~Sla(); ///< waits for a check running beside the solves
+    Sla(const Sla&) = delete;
+    Sla& operator=(const Sla&) = delete;
 
     /// Solves for the unit displacement with the current bonds, iterating the contact active set.
     /// Returns the number of active-set iterations (≥ 1).
@@ -95,6 +111,8 @@ public:
     /// With deferred checks (check_batch > 1) the pairs outside the zone are compared with it
     /// later (check()); this call runs check() once check_batch solves are pending.
     double critical(std::vector<std::size_t>& pairs);
+    /// True when the deferred checks run on a second thread beside the solves.
+    bool checks_beside() const { return beside_; }
     /// Does the deferred checks of the pending solves (see SlaOptions::check_batch): afterwards
     /// displacement(), state(), tensors() and support_force() are those of the whole sample
     /// for the last solve. Raises ZoneTooSmall (late) on a violation.
@@ -181,15 +199,22 @@ private:
     void finish_zone_solve();
     /// A bonded pair outside the zone that would break at the zone's largest failure index
     /// fmax in the full state `st` (with its element tensors); pairs() if none.
-    std::size_t outside_critical(double fmax, const LinearState& st,
-                                 const std::vector<Stress>& tensors) const;
+    std::size_t outside_critical(const StaticModel& m, double fmax, const LinearState& st,
+                                 const std::vector<Stress>& tensors,
+                                 const std::vector<std::uint8_t>& zone) const;
     /// Support reaction (unit load) of a state: the support elements' internal force component.
-    double support_reaction(const LinearState& st) const;
+    double support_reaction(const StaticModel& m, const LinearState& st) const;
     /// force_ and support_ from the current state (full, or with a region exact on its core, for
     /// force_ only).
     void reactions(const Region* r = nullptr);
     void change_face(std::size_t p, Face f, bool unbond);
-    void linear_solve();
+    /// One linear solve at the current faces, to opt_.active_set_tolerance (`tight` false) or
+    /// to opt_.refinement_tolerance; with `tight` after a loose solve and no face change since,
+    /// the same GCR iteration goes on. Ends with the state of the solve's region.
+    void linear_solve(bool tight);
+    /// The face changes the current state asks for (active-set round `round`); the counters and
+    /// holds are changed only when `commit`.
+    std::vector<std::tuple<std::size_t, Face, int>> active_set_changes(int round, bool commit);
     /// The sliding faces and their region, for friction().
     void prepare_friction();
     /// out = F v: the Coulomb tractions of the sliding faces for v (vectors of the solve's space).
@@ -214,6 +239,17 @@ private:
     std::vector<int> slip_faces_; ///< the sliding faces of the current linear solve
     Region slip_region_;          ///< core: their elements
     LinearState friction_work_;
+    /// The GCR iteration of the last linear solve (docs/quasi_static.md §3.2), kept so that a
+    /// loose solve can be continued to the tight tolerance.
+    struct Gcr {
+        std::vector<double> b, x, r;
+        std::vector<std::vector<double>> P, Q; ///< directions, their orthonormal images A p
+        bool full_op = false; ///< images by the full operator (after a failed confirmation)
+        int iterations = 0;   ///< solves of the factor beyond the first
+        bool tight = false;   ///< converged to refinement_tolerance (else the loose one)
+        bool open = false;    ///< may be continued: no face has changed since
+    };
+    Gcr gcr_;
     std::vector<float> held_; ///< per pair: |σ| + |τ| when the cycle guard held it, 0 = free
     bool active_set_converged_ = true;
     // Zone (condensed) mode: the members below are those of the level the solves are on (the
@@ -230,14 +266,69 @@ private:
     };
     Level outer_;
     double load_norm_ = 0; ///< with an inner zone: |b̃_T| of the zone's problem (solve tolerance)
-    /// A solve whose check outside the zone is pending: its solution on the zone's T DOFs, and
-    /// the largest failure index in the zone (−1 before critical()).
+    /// A face state change, replayed on check_model_ (the faces as of each checked solve).
+    struct FaceChange {
+        std::size_t p;
+        Face face;
+        std::int8_t sign;
+        bool unbond;
+    };
+    /// A solve whose check outside the zone is pending: its solution on the zone's T DOFs, the
+    /// largest failure index in the zone (−1 before critical()), and the face changes made
+    /// between the previous solve and this one.
     struct Pending {
         std::vector<double> x;
         double fmax = -1;
         long id = 0;
+        std::vector<FaceChange> changes;
     };
+    /// The outcome of checking a batch: the support reactions, the first violation, the full
+    /// state of the last solve of the batch.
+    struct Checked {
+        std::vector<long> ids;
+        std::vector<double> support;
+        bool violation = false; ///< in the entry after the checked ones
+        long bad_id = 0;        ///< that entry's solve
+        std::size_t pair = 0;   ///< the violating pair
+        bool closes = false;    ///< an open face outside closes (else a pair breaks)
+        std::vector<double> u;  ///< full solution of the last entry checked
+        LinearState state;      ///< its state and tensors (on check_model_'s faces)
+        std::vector<Stress> tensors;
+        double seconds = 0;
+    };
+    /// Checks a batch (any thread): one back substitution by the zone's condensation `c1` for
+    /// all, then per solution the face changes replayed on check_model_, the full state, the
+    /// support reaction, the open faces and the bonded pairs outside the zone (`zone`: the
+    /// zone's pairs).
+    /// `c` brings work buffers (spare_state()).
+    Checked run_checks(std::vector<Pending> batch, const std::vector<std::uint8_t>& zone,
+                       Condensation* c1, Checked c);
+    /// The buffers of the last batch's full state, for the next check (that state is then
+    /// forgotten: it is not the current solve's).
+    Checked spare_state();
+    /// Takes the result of a check running beside the solves (waiting for it with `wait`, else
+    /// only when it is done) and applies it: supports, or ZoneTooSmall on a violation.
+    void collect(bool wait);
+    /// Applies a batch's outcome; `last` = the batch ended with the current solve.
+    void apply_checked(Checked& c);
+    /// Waits for a check beside the solves and keeps its outcome for collect() (before a level
+    /// changes: the check reads the zone's condensation).
+    void wait_check();
+    /// check_model_ set to the current faces (after pending solves were dropped).
+    void resync_check_model();
     std::vector<Pending> pending_;
+    std::vector<FaceChange> face_log_;         ///< face changes since the last queued solve
+    std::unique_ptr<StaticModel> check_model_; ///< faces as of the last solve handed to a check
+    std::vector<double> check_u_;              ///< the unit displacement (prescribed DOFs)
+    bool beside_ = false;
+    std::unique_ptr<Checked> waited_; ///< outcome taken by wait_check(), not yet applied
+    /// The full state of the last solve of the last batch checked (for check() when that batch
+    /// ended with the current solve) and that solve's id.
+    std::vector<double> last_u_;
+    LinearState last_state_;
+    std::vector<Stress> last_tensors_;
+    long last_id_ = -1;
+    double last_support_ = 0;
     std::vector<std::pair<long, double>> checked_supports_;
     long solutions_ = 0;
     std::vector<std::uint8_t> variable_; ///< per pair: may change state (both elements in zone)
@@ -251,6 +342,7 @@ private:
     std::vector<double> zero_u_; ///< all-zero DOF vector, written and reset on T only
     LinearState work_;
     std::vector<double> u1_, ku_, kv_, uu_; ///< work vectors of linear_solve (per DOF)
+    std::future<Checked> job_; ///< a check beside the solves (declared last: joined first)
 };
 
 } // namespace mcafrac::qs

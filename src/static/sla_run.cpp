@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -88,12 +89,13 @@ std::vector<std::uint8_t> breaking_zone(const Simulation& sim, const Experiment&
 
 /// The margin after a pair outside the zone was found: doubled, and at least enough to take in
 /// both elements of the pair and two more element sizes.
-double grown_margin(const Simulation& sim, double margin, std::size_t pair, double d) {
+double grown_margin(const Simulation& sim, double margin, std::size_t pair, double d,
+                    double factor) {
     const ContactBox box(sim);
     double need = 0;
     for (const int e : {sim.pr.i[pair], sim.pr.j[pair]})
         need = std::max(need, box.distance(sim.el.x_ref[e], sim.el.y_ref[e]));
-    return std::max(2 * margin, need + 2 * d);
+    return std::max(factor * margin, need + 2 * d);
 }
 
 } // namespace
@@ -226,7 +228,10 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                         const int i = sim.pr.i[z.pair], j = sim.pr.j[z.pair];
                         const bool inner = z.inner && use_inner;
                         double& mg = inner ? inner_margin : margin;
-                        const double grown = grown_margin(sim, mg, z.pair, d);
+                        // The zone ×2 (a growth factorises the whole sample again), the inner
+                        // zone ×1.5 (a factorisation of the zone's size, a second or two,
+                        // against every later solve on a larger factor).
+                        const double grown = grown_margin(sim, mg, z.pair, d, inner ? 1.5 : 2.0);
                         std::fprintf(
                             stderr,
                             "mcafrac: %s (pair %d-%d at x = %.4g m, y = %.4g m); the %szone "
@@ -368,7 +373,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
             if (!z.late)
                 throw;
             const int i = sim.pr.i[z.pair], j = sim.pr.j[z.pair];
-            const double grown = grown_margin(sim, margin, z.pair, d);
+            const double grown = grown_margin(sim, margin, z.pair, d, 2.0);
             std::fprintf(stderr,
                          "mcafrac: %s (pair %d-%d at x = %.4g m, y = %.4g m), found by a "
                          "deferred check; the zone margin grows from %.4g m to %.4g m and the "
@@ -410,9 +415,10 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                            {"solves", st.solves},
                            {"rank_one_updates", st.updates}};
     j["sla_seconds"] = {
-        {"operator", sla.times().op},       {"operator_applications", sla.times().ops},
-        {"friction", sla.times().friction}, {"state", sla.times().state},
-        {"criteria", sla.times().criteria}, {"check", sla.times().check}};
+        {"operator", sla.times().op},          {"operator_applications", sla.times().ops},
+        {"friction", sla.times().friction},    {"state", sla.times().state},
+        {"criteria", sla.times().criteria},    {"check", sla.times().check},
+        {"check_wait", sla.times().check_wait}};
     j["factor_nonzeros"] = st.nnz_factor;
     j["cholmod_peak_bytes"] = st.peak_bytes;
     if (const qs::Condensation* c = sla.condensation()) {
@@ -421,6 +427,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                      {"growths", zone_growths},
                      {"restarts", restarts},
                      {"check_batch", so.check_batch},
+                     {"checks_beside_solves", sla.checks_beside()},
                      {"condensed_dofs", sla.condensed_dofs()},
                      {"condensed_nonzeros", double(c->schur().row.size())},
                      {"boundary_dofs", c->gamma_size()},

@@ -302,7 +302,9 @@ TEST(Condensation, DeferredChecksFindWhatImmediateChecksFind) {
     o1.zone = zone_of(ex1, 3e-3);
     o8.zone = zone_of(ex8, 3e-3);
     o8.check_batch = 8;
+    o1.check_threads = o8.check_threads = 1; // on this thread, whatever OMP_NUM_THREADS says
     qs::Sla s1(*ex1.sim, o1), s8(*ex8.sim, o8);
+    EXPECT_FALSE(s8.checks_beside());
     const History a = run(s1, 40);
     const History h8 = run(s8, 40);
     const std::vector<double>& force8 = h8.force;
@@ -324,12 +326,12 @@ TEST(Condensation, DeferredChecksFindWhatImmediateChecksFind) {
         EXPECT_NEAR(force8[k], a.force[k], 1e-9 * a.force[0]) << "solve " << k;
     }
 
-    // The checks of a batch on two threads (OMP_NUM_THREADS set): each solution's state is
-    // computed alone, as on one thread. Not compared bit for bit: the supernodal factorisations
-    // (OpenBLAS kernels whose summation order follows the alignment of CHOLMOD's buffers) differ
-    // at round-off from one Sla to the next, even on one thread, and the last solve (the punch
-    // off, held by the regularisation only) is pure round-off. 1e-12 of the initial force is a
-    // few hundred ulps and far below any real difference.
+    // The checks of a batch on a second thread beside the solves (OMP_NUM_THREADS = 2): each
+    // solution's state on the faces it was solved with, as on one thread. Not compared bit for bit:
+    // the supernodal factorisations (OpenBLAS kernels whose summation order follows the alignment
+    // of CHOLMOD's buffers) differ at round-off from one Sla to the next, even on one thread, and
+    // the last solve (the punch off, held by the regularisation only) is pure round-off. 1e-12 of
+    // the initial force is a few hundred ulps and far below any real difference.
     {
         const char* saved = std::getenv("OMP_NUM_THREADS");
         const std::string saved_value = saved ? saved : "";
@@ -341,6 +343,7 @@ TEST(Condensation, DeferredChecksFindWhatImmediateChecksFind) {
         o2.zone = zone_of(ex2, 3e-3);
         o2.check_batch = 8;
         qs::Sla s2(*ex2.sim, o2);
+        EXPECT_TRUE(s2.checks_beside());
         const std::vector<std::size_t> broken2 = run(s2, 40).broken;
         s2.check();
         const auto supports2 = s2.take_checked_supports();
@@ -390,6 +393,45 @@ TEST(Condensation, DeferredChecksFindWhatImmediateChecksFind) {
             EXPECT_TRUE(late);
         }
     }
+}
+
+// The contact active set judged on a loose solution first (SlaOptions::active_set_tolerance,
+// docs/quasi_static.md §3.2), the same GCR iteration then continued to the tight tolerance: the
+// same breaks and forces as judging every round on the tight solution, since a state is accepted
+// only as a tight solution whose faces ask for no change. Where that state is unique: tension,
+// and shear without friction (an SPD contact problem); with Coulomb friction the contact problem
+// can have several consistent states (docs/quasi_static.md §3.2), and which one a run finds
+// depends on its path, loose rounds or round-off alike.
+TEST(Condensation, LooseActiveSetRoundsGiveTheSameSequence) {
+    long changes = 0;
+    for (const auto& [mode, e] :
+         {std::pair{"tension", 1.0}, std::pair{"tension", 10.0}, std::pair{"shear", 1.0}}) {
+        const Config cfg =
+            small_punch(mode, e, "", std::string(mode) == "shear" ? "friction = 0\n" : "");
+        Experiment ea = build_experiment(cfg), eb = build_experiment(cfg);
+        qs::SlaOptions oa = options(ea), ob = options(eb);
+        oa.active_set_tolerance = 0; // every round on the tight solution
+        ASSERT_GT(ob.active_set_tolerance, ob.refinement_tolerance);
+        oa.zone = zone_of(ea, 3e-3);
+        ob.zone = zone_of(eb, 3e-3);
+        qs::Sla a(*ea.sim, oa), b(*eb.sim, ob);
+        const History ha = run(a, 60), hb = run(b, 60);
+        ASSERT_GE(ha.broken.size(), 5u) << mode << " e=" << e;
+        // A tie group may come out in another order (the final iterates differ at round-off).
+        std::vector<std::size_t> sa = ha.broken, sb = hb.broken;
+        std::sort(sa.begin(), sa.end());
+        std::sort(sb.begin(), sb.end());
+        EXPECT_EQ(sa, sb) << mode << " e=" << e;
+        // Both solutions are refined to 1e-8 of the load; 1e-7 is ten times that.
+        ASSERT_EQ(ha.force.size(), hb.force.size()) << mode << " e=" << e;
+        for (std::size_t k = 0; k < ha.force.size(); ++k)
+            EXPECT_NEAR(hb.force[k], ha.force[k], 1e-7 * ha.force[0]) << mode << " solve " << k;
+        changes += b.active_set_changes();
+        std::printf("%s e=%g: %zu breaks, %ld contact changes, %ld / %ld solves of the factor\n",
+                    mode, e, hb.broken.size(), b.active_set_changes(), b.solver_stats().solves,
+                    a.solver_stats().solves);
+    }
+    EXPECT_GT(changes, 0); // the loose rounds changed faces
 }
 
 // The run driver: a zone so small that the deferred check finds a violation after later breaks
