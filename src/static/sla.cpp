@@ -45,7 +45,7 @@ Sla::Sla(const Simulation& sim, SlaOptions opt)
                         : std::getenv("OMP_NUM_THREADS") ? omp_get_max_threads()
                                                          : 1;
     beside_ = threads >= 2 && opt_.check_batch > 1;
-    check_u_ = driven_unit();
+    u1_ = driven_unit();
     if (opt_.zone.empty())
         refactorize();
     else
@@ -312,7 +312,6 @@ void Sla::linear_solve(bool tight) {
     const std::int64_t nf = space.size();
     // Full-length work vectors: allocated once (with a zone, only their T region is used).
     if (ku_.size() != ndof) {
-        u1_ = driven_unit();
         ku_.assign(ndof, 0.0);
         kv_.assign(ndof, 0.0);
         uu_.assign(ndof, 0.0);
@@ -622,8 +621,8 @@ Sla::Checked Sla::run_checks(std::vector<Pending> batch, const std::vector<std::
     // zone's elements next to them do).
     StaticModel& m = *check_model_;
     std::vector<double>& u = c.u;
-    if (u.size() != check_u_.size())
-        u = check_u_; // the prescribed DOFs (the unit displacement); the free ones are set below
+    if (u.size() != u1_.size())
+        u = u1_; // the prescribed DOFs (the unit displacement); the free ones are set below
     for (std::size_t k = 0; k < batch.size(); ++k) {
         for (const FaceChange& ch : batch[k].changes) {
             if (ch.unbond)
@@ -673,27 +672,22 @@ void Sla::apply_checked(Checked& c) {
         // earlier one, the breaks after it were decided without it.
         pending_.clear();
         resync_check_model();
-        last_id_ = -1;
+        last_.ids.clear();
         throw ZoneTooSmall(c.pair, false,
                            c.closes ? "an open face outside the breaking zone closes"
                                     : "a pair outside the breaking zone is the next to break",
                            c.bad_id < solutions_);
     }
-    if (!c.ids.empty()) {
-        last_id_ = c.ids.back();
-        last_support_ = c.support.back();
-        last_u_.swap(c.u);
-        std::swap(last_state_, c.state);
-        last_tensors_.swap(c.tensors);
-    }
+    if (!c.ids.empty())
+        std::swap(last_, c);
 }
 
 Sla::Checked Sla::spare_state() {
     Checked c;
-    c.u.swap(last_u_);
-    std::swap(c.state, last_state_);
-    c.tensors.swap(last_tensors_);
-    last_id_ = -1;
+    c.u.swap(last_.u);
+    std::swap(c.state, last_.state);
+    c.tensors.swap(last_.tensors);
+    last_.ids.clear();
     return c;
 }
 
@@ -726,18 +720,17 @@ void Sla::check() {
         return;
     collect(true);
     if (!pending_.empty()) {
-        Condensation* c1 = outer_.cond ? outer_.cond.get() : cond_.get();
-        Checked c = run_checks(std::move(pending_), zone_pairs(), c1, spare_state());
+        Checked c = run_checks(std::move(pending_), zone_pairs(), zone_cond().get(), spare_state());
         pending_.clear();
         apply_checked(c);
     }
     // The full state of the last solve.
-    if (last_id_ == solutions_) {
-        u_.swap(last_u_);
-        std::swap(state_, last_state_);
-        tensors_.swap(last_tensors_);
-        support_ = last_support_;
-        last_id_ = -1;
+    if (!last_.ids.empty() && last_.ids.back() == solutions_) {
+        u_.swap(last_.u);
+        std::swap(state_, last_.state);
+        tensors_.swap(last_.tensors);
+        support_ = last_.support.back();
+        last_.ids.clear();
     }
 }
 
@@ -747,11 +740,10 @@ std::vector<std::pair<long, double>> Sla::take_checked_supports() {
     return out;
 }
 
-std::vector<std::tuple<std::size_t, Face, int>> Sla::active_set_changes(int round, bool commit) {
+Sla::ActiveSet Sla::judge_active_set(int round) const {
     // Contact active set (docs/quasi_static.md §3.2): a face is closed while its law stress is
     // compressive; a closed face sticks while |τ| ≤ μ|σ|, else it slides frictionless.
-    std::vector<std::tuple<std::size_t, Face, int>> changes;
-    long violations = 0;
+    ActiveSet as;
     for (std::size_t p = 0; p < model_.pairs(); ++p) {
         if (model_.bonded(p) || (cond_ && !variable_[p]))
             continue;
@@ -771,31 +763,36 @@ std::vector<std::tuple<std::size_t, Face, int>> Sla::active_set_changes(int roun
         const float size = float(std::abs(s) + std::abs(t));
         if (tightens && held_[p] > 0.0f) {
             if (size <= opt_.hold_growth * held_[p]) {
-                ++violations;
+                ++as.violations;
                 continue;
             }
-            if (commit) {
-                held_[p] = 0.0f;
-                ++hold_releases_;
-            }
+            as.released.push_back(p);
         }
         // After a few rounds only constraints are released (stick → slip → open), so that
         // the iteration cannot cycle; what is left violated is counted, and the face held.
         if (round > opt_.free_active_set_iterations && tightens) {
-            ++violations;
-            if (commit && opt_.hold_growth > 0.0f) {
-                if (held_[p] == 0.0f)
-                    ++holds_;
-                held_[p] = size;
-            }
+            ++as.violations;
+            if (opt_.hold_growth > 0.0f)
+                as.held.push_back({p, size});
             continue;
         }
         if (want != cur || flip)
-            changes.push_back({p, want, sign});
+            as.changes.push_back({p, want, sign});
     }
-    if (commit)
-        active_set_violations_ += violations;
-    return changes;
+    return as;
+}
+
+void Sla::commit_active_set(const ActiveSet& as) {
+    active_set_violations_ += as.violations;
+    for (const std::size_t p : as.released) {
+        held_[p] = 0.0f;
+        ++hold_releases_;
+    }
+    for (const auto& [p, size] : as.held) {
+        if (held_[p] == 0.0f)
+            ++holds_;
+        held_[p] = size;
+    }
 }
 
 int Sla::solve() {
@@ -803,28 +800,26 @@ int Sla::solve() {
         held_.assign(model_.pairs(), 0.0f);
     int it = 0;
     active_set_converged_ = false;
+    // The active set is judged on a loose solution first; once that asks for no change, the same
+    // iteration goes on to the tight tolerance and the faces are judged again.
+    const bool loose = opt_.active_set_tolerance > opt_.refinement_tolerance;
     while (it < opt_.max_active_set_iterations) {
         ++it;
-        // The active set is judged on a loose solution first; once that asks for no change, the
-        // same iteration goes on to the tight tolerance and the faces are judged again.
-        const bool loose = opt_.active_set_tolerance > opt_.refinement_tolerance;
         linear_solve(!loose);
-        std::vector<std::tuple<std::size_t, Face, int>> changes;
-        if (loose) {
-            changes = active_set_changes(it, false);
-            if (!changes.empty()) // committed: the same evaluation again, with its side effects
-                changes = active_set_changes(it, true);
-            else
-                linear_solve(true);
+        ActiveSet as = judge_active_set(it);
+        if (loose && as.changes.empty()) {
+            linear_solve(true);
+            as = judge_active_set(it);
         }
-        if (changes.empty())
-            changes = active_set_changes(it, true);
+        commit_active_set(as);
+        const auto& changes = as.changes;
         if (std::getenv("MCAFRAC_QS_DEBUG"))
             std::fprintf(stderr, "qs: active set iteration %d, %zu changes\n", it, changes.size());
         if (changes.empty()) {
             active_set_converged_ = true;
             break;
         }
+        gcr_.open = false; // the operator changes (faces, slip directions)
         for (const auto& [p, f, sign] : changes) {
             model_.set_slip_sign(p, sign);
             if (f != model_.face(p))
@@ -888,7 +883,7 @@ double Sla::critical(std::vector<std::size_t>& pairs) {
                 collect(false); // a violation found by the check beside the solves
                 if (std::int64_t(pending_.size()) >= opt_.check_batch) {
                     collect(true); // one check at a time
-                    Condensation* c1 = outer_.cond ? outer_.cond.get() : cond_.get();
+                    Condensation* c1 = zone_cond().get();
                     job_ = std::async(std::launch::async, [this, c1, zone = zone_pairs(),
                                                            buffers = spare_state(),
                                                            batch = std::move(pending_)]() mutable {

@@ -151,9 +151,7 @@ public:
     const SolverStats& solver_stats() const { return solver_.stats(); }
     const SlaTimes& times() const { return times_; }
     /// The condensation onto the zone (nullptr without a zone).
-    const Condensation* condensation() const {
-        return outer_.cond ? outer_.cond.get() : cond_.get();
-    }
+    const Condensation* condensation() const { return zone_cond().get(); }
     /// The condensation of the zone's problem onto the inner zone (nullptr without one).
     const Condensation* inner_condensation() const { return outer_.cond ? cond_.get() : nullptr; }
     /// Elements in the zone, DOFs of the condensed problem (0, 0 without a zone).
@@ -187,6 +185,10 @@ private:
     void swap_level(Level& other);
     /// Pairs that may change state in the zone (the zone's level, also with an inner zone).
     const std::vector<std::uint8_t>& zone_pairs() const;
+    /// The zone's condensation (that of the zone's level, also with an inner zone).
+    const std::unique_ptr<Condensation>& zone_cond() const {
+        return outer_.cond ? outer_.cond : cond_;
+    }
     /// The T elements of a zone: the zone and two rings (see setup_zone).
     std::vector<std::uint8_t> with_rings(std::vector<std::uint8_t> zone) const;
     /// −K u₁ (the right-hand side before the prescribed DOFs are removed) on the T DOFs of the
@@ -212,9 +214,17 @@ private:
     /// to opt_.refinement_tolerance; with `tight` after a loose solve and no face change since,
     /// the same GCR iteration goes on. Ends with the state of the solve's region.
     void linear_solve(bool tight);
-    /// The face changes the current state asks for (active-set round `round`); the counters and
-    /// holds are changed only when `commit`.
-    std::vector<std::tuple<std::size_t, Face, int>> active_set_changes(int round, bool commit);
+    /// What the current state asks of the contact faces in active-set round `round`: the face
+    /// changes, and the cycle guard's violations, holds and hold releases.
+    struct ActiveSet {
+        std::vector<std::tuple<std::size_t, Face, int>> changes; ///< pair, face, slip sign
+        long violations = 0;
+        std::vector<std::size_t> released;               ///< holds released
+        std::vector<std::pair<std::size_t, float>> held; ///< faces held, with |σ| + |τ|
+    };
+    ActiveSet judge_active_set(int round) const;
+    /// The guard's counters and holds of the judgement whose changes are made.
+    void commit_active_set(const ActiveSet& as);
     /// The sliding faces and their region, for friction().
     void prepare_friction();
     /// out = F v: the Coulomb tractions of the sliding faces for v (vectors of the solve's space).
@@ -309,7 +319,8 @@ private:
     /// Takes the result of a check running beside the solves (waiting for it with `wait`, else
     /// only when it is done) and applies it: supports, or ZoneTooSmall on a violation.
     void collect(bool wait);
-    /// Applies a batch's outcome; `last` = the batch ended with the current solve.
+    /// Applies a batch's outcome: its supports; ZoneTooSmall on a violation (late unless it is in
+    /// the current solve), else the batch becomes last_.
     void apply_checked(Checked& c);
     /// Waits for a check beside the solves and keeps its outcome for collect() (before a level
     /// changes: the check reads the zone's condensation).
@@ -319,16 +330,11 @@ private:
     std::vector<Pending> pending_;
     std::vector<FaceChange> face_log_;         ///< face changes since the last queued solve
     std::unique_ptr<StaticModel> check_model_; ///< faces as of the last solve handed to a check
-    std::vector<double> check_u_;              ///< the unit displacement (prescribed DOFs)
     bool beside_ = false;
     std::unique_ptr<Checked> waited_; ///< outcome taken by wait_check(), not yet applied
-    /// The full state of the last solve of the last batch checked (for check() when that batch
-    /// ended with the current solve) and that solve's id.
-    std::vector<double> last_u_;
-    LinearState last_state_;
-    std::vector<Stress> last_tensors_;
-    long last_id_ = -1;
-    double last_support_ = 0;
+    /// The last batch checked without a violation: the full state of its last solve
+    /// (ids.back(); for check() when that is the current solve). ids empty: none.
+    Checked last_;
     std::vector<std::pair<long, double>> checked_supports_;
     long solutions_ = 0;
     std::vector<std::uint8_t> variable_; ///< per pair: may change state (both elements in zone)
@@ -341,8 +347,9 @@ private:
     std::vector<double> b0_t_;   ///< T part of −K u₁ at the condensation
     std::vector<double> zero_u_; ///< all-zero DOF vector, written and reset on T only
     LinearState work_;
-    std::vector<double> u1_, ku_, kv_, uu_; ///< work vectors of linear_solve (per DOF)
-    std::future<Checked> job_; ///< a check beside the solves (declared last: joined first)
+    std::vector<double> u1_;           ///< the unit displacement (prescribed DOFs; per DOF)
+    std::vector<double> ku_, kv_, uu_; ///< work vectors of linear_solve (per DOF)
+    std::future<Checked> job_;         ///< a check beside the solves (declared last: joined first)
 };
 
 } // namespace mcafrac::qs
