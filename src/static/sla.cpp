@@ -385,8 +385,37 @@ void Sla::linear_solve(bool tight) {
     const double tol = (tight ? opt_.refinement_tolerance
                               : std::max(opt_.active_set_tolerance, opt_.refinement_tolerance)) *
                        load;
-    std::vector<std::vector<double>>&P = g.P, &Q = g.Q;
+    std::vector<std::vector<double>>&P = g.P, &Q = g.Q, &W = g.W;
     std::vector<double> q;
+    // Subset solves (docs/quasi_static.md §3.2): every residual of the iteration is zero outside
+    // the rows of F (r₀ = b − A M⁻¹b = −F M⁻¹b, and each image is r + F p), and F reads its
+    // vector only on the DOFs of the sliding faces' region. So the directions are needed only
+    // there: p = M⁻¹ w is solved on that set (and its reach in the factor's elimination tree),
+    // the preimages w are kept instead of the p's, and x = M⁻¹ s, s = b + Σ α w, takes one full
+    // solve when the iteration ends. The same iterates as with full directions.
+    if (!resume)
+        g.subset = !slip_faces_.empty() && solver_.can_solve_subset() && opt_.subset_solves;
+    std::vector<std::int64_t> cset;
+    if (g.subset) { // F p reads p on E1 (the sliding faces' σ need the mean stress of their
+                    // elements, i.e. all faces of those elements)
+        for (const int e : slip_region_.elements)
+            for (int c = 0; c < 3; ++c)
+                if (const std::int64_t k = space.index[3 * e + c]; k >= 0)
+                    cset.push_back(k);
+    }
+    // The set of a subset solve: cset and the nonzeros of the right-hand side.
+    std::vector<std::uint8_t> in_set;
+    std::vector<std::int64_t> bset;
+    auto subset_of = [&](const std::vector<double>& rhs) -> const std::vector<std::int64_t>& {
+        in_set.assign(std::size_t(nf), 0);
+        bset = cset;
+        for (const std::int64_t k : cset)
+            in_set[k] = 1;
+        for (std::int64_t k = 0; k < nf; ++k)
+            if (rhs[k] != 0.0 && !in_set[k])
+                bset.push_back(k);
+        return bset;
+    };
     // q = A p for p = M⁻¹ rhs.
     auto image = [&](const std::vector<double>& pv, const std::vector<double>& rhs) {
         if (g.full_op) {
@@ -397,14 +426,16 @@ void Sla::linear_solve(bool tight) {
         for (std::int64_t k = 0; k < nf; ++k)
             q[k] += rhs[k];
     };
-    // Adds direction p (moved in, its image in q); updates x and r.
+    // Adds direction p = M⁻¹ w (p moved in, or with subset solves w; its image in q); updates x
+    // (or s) and r.
     auto add_direction = [&](std::vector<double>&& pv) {
+        std::vector<std::vector<double>>& D = g.subset ? W : P;
         const double norm0 = std::sqrt(dot(q, q));
         for (std::size_t i = 0; i < Q.size(); ++i) {
             const double h = dot(q, Q[i]);
             for (std::int64_t k = 0; k < nf; ++k) {
                 q[k] -= h * Q[i][k];
-                pv[k] -= h * P[i][k];
+                pv[k] -= h * D[i][k];
             }
         }
         const double norm = std::sqrt(dot(q, q));
@@ -415,15 +446,26 @@ void Sla::linear_solve(bool tight) {
             pv[k] /= norm;
         }
         const double alpha = dot(q, r);
+        std::vector<double>& target = g.subset ? g.s : x;
         for (std::int64_t k = 0; k < nf; ++k) {
-            x[k] += alpha * pv[k];
+            target[k] += alpha * pv[k];
             r[k] -= alpha * q[k];
         }
-        P.push_back(std::move(pv));
+        if (g.subset)
+            g.x_valid = false;
+        D.push_back(std::move(pv));
         Q.push_back(q);
+    };
+    // x = M⁻¹ s after subset solves.
+    auto materialize = [&] {
+        if (g.x_valid)
+            return;
+        solver_.solve(g.s, x);
+        g.x_valid = true;
     };
     // The true residual; after a failed check the full operator is used from then on.
     auto confirm = [&] {
+        materialize();
         op(x, q);
         for (std::int64_t k = 0; k < nf; ++k)
             r[k] = b[k] - q[k];
@@ -433,37 +475,55 @@ void Sla::linear_solve(bool tight) {
                          std::sqrt(dot(r, r)), tol, int(g.full_op));
         if (!ok && !g.full_op) {
             g.full_op = true;
-            P.clear(); // their images were taken with M, not A
+            g.subset = false; // full directions from here on (x is materialised)
+            P.clear();        // their images were taken with M, not A
             Q.clear();
+            W.clear();
         }
         return ok;
     };
     auto done = [&] { return std::sqrt(dot(r, r)) <= tol && (!tight || confirm()); };
+    std::vector<double> z, rhs;
     if (!resume) {
-        solver_.solve(b, x);
-        image(x, b);
+        if (g.subset) {
+            solver_.solve_subset(b, subset_of(b), z);
+            image(z, b);
+            g.s = b;
+            g.x_valid = false;
+        } else {
+            solver_.solve(b, x);
+            image(x, b);
+        }
         for (std::int64_t k = 0; k < nf; ++k)
             r[k] = b[k] - q[k];
     }
     bool converged = done();
-    std::vector<double> z, rhs;
     while (!converged && g.iterations < opt_.max_refinement_iterations) {
         rhs = r;
-        solver_.solve(rhs, z);
-        ++g.iterations;
-        image(z, rhs);
-        add_direction(std::move(z));
+        if (g.subset) {
+            solver_.solve_subset(rhs, subset_of(rhs), z);
+            image(z, rhs);
+            add_direction(std::move(rhs));
+        } else {
+            solver_.solve(rhs, z);
+            image(z, rhs);
+            add_direction(std::move(z));
+        }
         z = {};
+        rhs = {};
+        ++g.iterations;
         converged = done();
     }
+    materialize();
     g.tight = tight;
     g.open = true;
     if (!converged && tight)
         ++unconverged_solves_;
     if (std::getenv("MCAFRAC_QS_DEBUG"))
-        std::fprintf(stderr, "qs: linear solve, %d GCR iterations, %zu sliding faces%s%s%s\n",
-                     g.iterations, slip_faces_.size(), tight ? "" : ", loose",
-                     g.full_op ? ", full operator" : "", converged ? "" : " (not converged)");
+        std::fprintf(stderr, "qs: linear solve, %d GCR iterations, %zu sliding faces%s%s%s%s\n",
+                     g.iterations, slip_faces_.size(), g.subset ? ", subset" : "",
+                     tight ? "" : ", loose", g.full_op ? ", full operator" : "",
+                     converged ? "" : " (not converged)");
     if (cond_) {
         // The state of the zone only (it depends on u within T); the rest after the active set.
         for (std::int64_t k = 0; k < nf; ++k)

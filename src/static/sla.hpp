@@ -26,9 +26,12 @@ struct SlaOptions {
     /// error, so a tighter margin would group them by round-off.
     double tie = 1e-6;
     double regularization = 1e-10; ///< diagonal shift of K_ff, relative to the mean bond stiffness
-    /// Full refactorisation once the rank-one modifications since the last one have taken as long
-    /// as a factorisation (their round-off is then also reset).
-    double refactor_time_ratio = 1.0;
+    /// Full refactorisation once the rank-one modifications since the last one have taken this
+    /// many times as long as a factorisation: it resets their round-off, which the solves'
+    /// confirmation by the full operator watches anyway (docs/quasi_static.md §4). At 0.25 mm
+    /// ratio 8 gave 7 refactorisations instead of 40–58, the same mean friction iterations and
+    /// no failed confirmation.
+    double refactor_time_ratio = 8.0;
     /// Iterative refinement until the residual is below this fraction of the right-hand side.
     double refinement_tolerance = 1e-8;
     /// The contact active set is first judged on the solution at this looser tolerance; the
@@ -38,6 +41,9 @@ struct SlaOptions {
     /// that change faces cost one solve each instead of 5–12. 0 = every round tight.
     double active_set_tolerance = 1e-6;
     int max_refinement_iterations = 15;
+    /// The friction iteration's directions are solved only where the Coulomb terms read them
+    /// (CholmodSolver::solve_subset; docs/quasi_static.md §3.2); false = full solves.
+    bool subset_solves = true;
     int max_active_set_iterations = 50;
     /// Active-set rounds in which faces may also close or stick again (then only release).
     int free_active_set_iterations = 5;
@@ -254,6 +260,12 @@ private:
     struct Gcr {
         std::vector<double> b, x, r;
         std::vector<std::vector<double>> P, Q; ///< directions, their orthonormal images A p
+        /// With subset solves: the directions' preimages w = M p (instead of P), and s with
+        /// x = M⁻¹ s (x is materialised from s when x_valid is false).
+        std::vector<std::vector<double>> W;
+        std::vector<double> s;
+        bool subset = false;
+        bool x_valid = true;
         bool full_op = false; ///< images by the full operator (after a failed confirmation)
         int iterations = 0;   ///< solves of the factor beyond the first
         bool tight = false;   ///< converged to refinement_tolerance (else the loose one)

@@ -71,18 +71,18 @@ struct ContactBox {
     }
 };
 
-/// The breaking zone of run.zone = "auto": every element of the driven body (with
-/// `whole_driven_body`), and the elements within `margin` of the contact box.
-std::vector<std::uint8_t> breaking_zone(const Simulation& sim, const Experiment& ex, double margin,
-                                        bool whole_driven_body = true) {
+/// The breaking zone of run.zone = "auto": every element of the driven body, and the elements
+/// within `margin` of the contact box.
+std::vector<std::uint8_t> breaking_zone(const Simulation& sim, const Experiment& ex,
+                                        double margin) {
     const Lattice& lat = sim.lattice();
     const std::size_t n = sim.el.n;
     std::vector<std::uint8_t> zone(n, 0);
     const int driven_body = lat.body.at(std::size_t(lat.groups.at(ex.driven_group).at(0)));
     const ContactBox box(sim);
     for (std::size_t e = 0; e < n; ++e)
-        zone[e] = (whole_driven_body && lat.body[e] == driven_body) ||
-                  box.distance(sim.el.x_ref[e], sim.el.y_ref[e]) <= margin;
+        zone[e] =
+            lat.body[e] == driven_body || box.distance(sim.el.x_ref[e], sim.el.y_ref[e]) <= margin;
     return zone;
 }
 
@@ -95,6 +95,62 @@ double grown_margin(const Simulation& sim, double margin, std::size_t pair, doub
     for (const int e : {sim.pr.i[pair], sim.pr.j[pair]})
         need = std::max(need, box.distance(sim.el.x_ref[e], sim.el.y_ref[e]));
     return std::max(factor * margin, need + 2 * d);
+}
+
+/// The inner zone's margins around the contact box, per side (m): left (−x), right (+x), below
+/// (−y), above (+y). An element is in the zone when its distances beyond the box, each divided by
+/// the margin of its side, have a 2-norm ≤ 1 (with four equal margins: within that distance of
+/// the box, as the breaking zone).
+struct SideMargins {
+    double side[4];
+    explicit SideMargins(double all) : side{all, all, all, all} {}
+    double largest() const { return std::max({side[0], side[1], side[2], side[3]}); }
+    /// Distances beyond the box in x and y (≥ 0) and the indices of their sides.
+    static void beyond(const ContactBox& b, double x, double y, double& dx, int& sx, double& dy,
+                       int& sy) {
+        dx = x < b.x0 ? b.x0 - x : std::max(x - b.x1, 0.0);
+        sx = x < b.x0 ? 0 : 1;
+        dy = y < b.y0 ? b.y0 - y : std::max(y - b.y1, 0.0);
+        sy = y < b.y0 ? 2 : 3;
+    }
+    bool contains(const ContactBox& b, double x, double y) const {
+        double dx, dy;
+        int sx, sy;
+        beyond(b, x, y, dx, sx, dy, sy);
+        return std::hypot(dx / side[sx], dy / side[sy]) <= 1.0;
+    }
+};
+
+/// The inner zone of run.zone = "auto": the elements of every body within the side margins.
+std::vector<std::uint8_t> inner_zone(const Simulation& sim, const SideMargins& mg) {
+    const ContactBox box(sim);
+    std::vector<std::uint8_t> zone(sim.el.n, 0);
+    for (std::size_t e = 0; e < sim.el.n; ++e)
+        zone[e] = mg.contains(box, sim.el.x_ref[e], sim.el.y_ref[e]);
+    return zone;
+}
+
+/// The side margins after a pair outside the inner zone was found: only the sides beyond which
+/// one of its elements lies grow (the damage runs into the half-space, not into the punch above
+/// the contact), each ×factor and at least to that element + two element sizes (×√2 when the
+/// element lies beyond two sides, so that it is inside afterwards).
+SideMargins grown_sides(const Simulation& sim, SideMargins mg, std::size_t pair, double d,
+                        double factor) {
+    const ContactBox box(sim);
+    SideMargins out = mg;
+    for (const int e : {sim.pr.i[pair], sim.pr.j[pair]}) {
+        double dx, dy;
+        int sx, sy;
+        SideMargins::beyond(box, sim.el.x_ref[e], sim.el.y_ref[e], dx, sx, dy, sy);
+        if (mg.contains(box, sim.el.x_ref[e], sim.el.y_ref[e]))
+            continue;
+        const double corner = dx > 0 && dy > 0 ? std::sqrt(2.0) : 1.0;
+        if (dx > 0)
+            out.side[sx] = std::max({out.side[sx], factor * mg.side[sx], corner * (dx + 2 * d)});
+        if (dy > 0)
+            out.side[sy] = std::max({out.side[sy], factor * mg.side[sy], corner * (dy + 2 * d)});
+    }
+    return out;
 }
 
 } // namespace
@@ -128,8 +184,8 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     bool use_inner = use_zone && cfg.run.zone == "auto";
     const double d = cfg.geometry.element_size;
     // Automatic: a quarter of the zone's margin, and at least four elements.
-    double inner_margin =
-        cfg.run.inner_zone_margin > 0 ? cfg.run.inner_zone_margin : std::max(0.25 * margin, 4 * d);
+    SideMargins inner_margin(cfg.run.inner_zone_margin > 0 ? cfg.run.inner_zone_margin
+                                                           : std::max(0.25 * margin, 4 * d));
     int zone_growths = 0, inner_growths = 0;
     auto zone_for = [&](double mg) {
         std::vector<std::uint8_t> z;
@@ -143,10 +199,10 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
         return z;
     };
     // Empty once it would cover the zone (Sla then keeps one level).
-    auto inner_for = [&](double mg) {
+    auto inner_for = [&](const SideMargins& mg) {
         std::vector<std::uint8_t> z;
         if (use_inner)
-            z = breaking_zone(sim, ex, mg, false);
+            z = inner_zone(sim, mg);
         return z;
     };
     so.check_batch = cfg.run.zone_check_batch;
@@ -187,11 +243,12 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                 else if (outer && zone_growths > 0)
                     std::fprintf(stderr, "mcafrac: the breaking zone is the whole sample\n");
                 if (sla.inner_condensation())
-                    std::fprintf(
-                        stderr,
-                        "mcafrac: inner zone of %zu elements (margin %.4g m), problem of %lld "
-                        "DOFs\n",
-                        sla.inner_elements(), inner_margin, (long long)sla.inner_dofs());
+                    std::fprintf(stderr,
+                                 "mcafrac: inner zone of %zu elements (margins %.4g m left, %.4g m "
+                                 "right, %.4g m below, %.4g m above), problem of %lld DOFs\n",
+                                 sla.inner_elements(), inner_margin.side[0], inner_margin.side[1],
+                                 inner_margin.side[2], inner_margin.side[3],
+                                 (long long)sla.inner_dofs());
             };
             describe_zone();
             // Load rows wait for the support reaction of their solve (known once it is checked).
@@ -226,19 +283,32 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                             throw; // the run starts again (below)
                         const int i = sim.pr.i[z.pair], j = sim.pr.j[z.pair];
                         const bool inner = z.inner && use_inner;
-                        double& mg = inner ? inner_margin : margin;
+                        const double mid_x = 0.5 * (sim.el.x_ref[i] + sim.el.x_ref[j]),
+                                     mid_y = 0.5 * (sim.el.y_ref[i] + sim.el.y_ref[j]);
                         // The zone ×2 (a growth factorises the whole sample again), the inner
-                        // zone ×1.5 (a factorisation of the zone's size, a second or two,
-                        // against every later solve on a larger factor).
-                        const double grown = grown_margin(sim, mg, z.pair, d, inner ? 1.5 : 2.0);
-                        std::fprintf(
-                            stderr,
-                            "mcafrac: %s (pair %d-%d at x = %.4g m, y = %.4g m); the %szone "
-                            "margin grows from %.4g m to %.4g m\n",
-                            z.what(), i, j, 0.5 * (sim.el.x_ref[i] + sim.el.x_ref[j]),
-                            0.5 * (sim.el.y_ref[i] + sim.el.y_ref[j]), inner ? "inner " : "", mg,
-                            grown);
-                        mg = grown;
+                        // zone ×1.5 on the sides the pair lies beyond (a factorisation of the
+                        // zone's size, a few seconds, against every later solve on a larger
+                        // factor).
+                        if (inner) {
+                            const SideMargins grown =
+                                grown_sides(sim, inner_margin, z.pair, d, 1.5);
+                            std::fprintf(stderr,
+                                         "mcafrac: %s (pair %d-%d at x = %.4g m, y = %.4g m); the "
+                                         "inner zone margins grow from %.4g/%.4g/%.4g/%.4g m "
+                                         "(left/right/below/above) to %.4g/%.4g/%.4g/%.4g m\n",
+                                         z.what(), i, j, mid_x, mid_y, inner_margin.side[0],
+                                         inner_margin.side[1], inner_margin.side[2],
+                                         inner_margin.side[3], grown.side[0], grown.side[1],
+                                         grown.side[2], grown.side[3]);
+                            inner_margin = grown;
+                        } else {
+                            const double grown = grown_margin(sim, margin, z.pair, d, 2.0);
+                            std::fprintf(stderr,
+                                         "mcafrac: %s (pair %d-%d at x = %.4g m, y = %.4g m); the "
+                                         "zone margin grows from %.4g m to %.4g m\n",
+                                         z.what(), i, j, mid_x, mid_y, margin, grown);
+                            margin = grown;
+                        }
                         if (inner) {
                             ++inner_growths;
                             sla.set_inner_zone(inner_for(inner_margin));
@@ -353,6 +423,18 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                     std::fprintf(stderr,
                                  "mcafrac: %ld solves, u = %.4g m, F = %.4g N/m, broken %ld\n",
                                  solves, u, u * sla.force(), broken_total);
+                if (opt.progress && solves % 100 == 0 && std::getenv("MCAFRAC_QS_DEBUG")) {
+                    const qs::SolverStats& s1 = sla.solver_stats();
+                    std::fprintf(
+                        stderr,
+                        "qs: %.1f s: %ld T solves %.1f s, %ld subset solves %.1f s (%.2f "
+                        "of the factor), %ld factorisations %.1f s, updates %.1f s\n",
+                        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0)
+                            .count(),
+                        s1.solves, s1.solve_s, s1.subset_solves, s1.subset_s,
+                        s1.subset_solves ? s1.subset_work / double(s1.subset_solves) : 0.0,
+                        s1.factorizations, s1.factor_s, s1.update_s);
+                }
                 if (cfg.run.stop_at_detachment &&
                     (sla.interface_open() ||
                      (u + hold_u) * sla.force() < cfg.run.detachment_fraction * peak)) {
@@ -412,6 +494,10 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                            {"update", st.update_s},
                            {"factorizations", st.factorizations},
                            {"solves", st.solves},
+                           {"subset", st.subset_s},
+                           {"subset_solves", st.subset_solves},
+                           {"subset_mean_fraction",
+                            st.subset_solves ? st.subset_work / double(st.subset_solves) : 0.0},
                            {"rank_one_updates", st.updates}};
     j["sla_seconds"] = {
         {"operator", sla.times().op},          {"operator_applications", sla.times().ops},
@@ -439,7 +525,12 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                      {"expand_seconds", c->expand_seconds()}};
         if (const qs::Condensation* ci = sla.inner_condensation())
             j["zone"]["inner"] = {{"elements", sla.inner_elements()},
-                                  {"margin_m", inner_margin},
+                                  {"margin_m", inner_margin.largest()},
+                                  {"margins_m",
+                                   {{"left", inner_margin.side[0]},
+                                    {"right", inner_margin.side[1]},
+                                    {"below", inner_margin.side[2]},
+                                    {"above", inner_margin.side[3]}}},
                                   {"growths", inner_growths},
                                   {"dofs", sla.inner_dofs()},
                                   {"boundary_dofs", ci->gamma_size()},

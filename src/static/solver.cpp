@@ -239,6 +239,30 @@ struct CholmodSolver::Impl {
     cholmod_factor* symbolic = nullptr;
     cholmod_factor* L = nullptr;
     std::vector<std::int64_t> inv_perm;
+    // Our solves with the updatable (simplicial LDLᵀ) factor (docs/quasi_static.md §4). Its
+    // pattern never changes between factorisations (the intact lattice's pattern holds every
+    // update), so it is described once per factorisation: consecutive columns whose patterns
+    // nest (column c's rows are c + 1 and those of column c + 1) form a supernode, whose columns
+    // share one set of rows below it, stored as runs of consecutive rows. A solve then loads and
+    // stores each shared row once for up to four columns, instead of gathering it per column.
+    struct Supernode {
+        std::int64_t first, last;        ///< its columns first..last − 1
+        std::int64_t run_begin, run_end; ///< its shared rows: runs[run_begin..run_end)
+        std::int64_t parent;             ///< the smallest shared row (the etree parent), or −1
+    };
+    std::vector<Supernode> sn;       ///< empty = not built for the current factor
+    std::vector<std::int64_t> sn_of; ///< per column: its supernode
+    std::vector<std::int32_t> run_row, run_len;
+    std::vector<std::int64_t> mark, reach; ///< solve_subset: marks per supernode, the reach
+    std::int64_t stamp = 0;
+    std::vector<double> y;         ///< work vector, by position
+    std::vector<std::int64_t> all; ///< every supernode, ascending
+    void prepare();
+    /// yv ← D⁻¹ L⁻¹ yv over the supernodes ids (ascending).
+    void forward(double* yv, const std::vector<std::int64_t>& ids) const;
+    /// yv ← L⁻ᵀ yv over the supernodes ids, descending.
+    void backward(double* yv, const std::vector<std::int64_t>& ids) const;
+
     Impl() { cholmod_l_start(&c); }
     ~Impl() {
         if (L)
@@ -248,6 +272,139 @@ struct CholmodSolver::Impl {
         cholmod_l_finish(&c);
     }
 };
+
+void CholmodSolver::Impl::prepare() {
+    if (!sn.empty())
+        return;
+    const auto n = std::int64_t(L->n);
+    const auto* lp = static_cast<const std::int64_t*>(L->p);
+    const auto* li = static_cast<const std::int64_t*>(L->i);
+    const auto* lnz = static_cast<const std::int64_t*>(L->nz);
+    // Column col + 1 continues the supernode of col when col's rows below the diagonal are col + 1
+    // followed by exactly the rows of col + 1.
+    auto nests = [&](std::int64_t col) {
+        if (lnz[col] != lnz[col + 1] + 1 || lnz[col] < 2 || li[lp[col] + 1] != col + 1)
+            return false;
+        for (std::int64_t q = 2; q < lnz[col]; ++q)
+            if (li[lp[col] + q] != li[lp[col + 1] + q - 1])
+                return false;
+        return true;
+    };
+    sn.clear();
+    sn_of.assign(std::size_t(n), 0);
+    run_row.clear();
+    run_len.clear();
+    for (std::int64_t j = 0; j < n;) {
+        std::int64_t e = j + 1;
+        while (e < n && nests(e - 1))
+            ++e;
+        // The shared rows: those of the last column, below the diagonal.
+        Supernode s{j, e, std::int64_t(run_row.size()), 0, -1};
+        const std::int64_t col = e - 1;
+        for (std::int64_t q = lp[col] + 1; q < lp[col] + lnz[col]; ++q) {
+            if (li[q] <= col)
+                throw std::logic_error("CHOLMOD factor: a row above the diagonal");
+            if (s.parent < 0 || li[q] < s.parent)
+                s.parent = li[q];
+            if (q > lp[col] + 1 && li[q] == li[q - 1] + 1)
+                ++run_len.back();
+            else {
+                run_row.push_back(std::int32_t(li[q]));
+                run_len.push_back(1);
+            }
+        }
+        s.run_end = std::int64_t(run_row.size());
+        for (std::int64_t k = j; k < e; ++k)
+            sn_of[k] = std::int64_t(sn.size());
+        sn.push_back(s);
+        j = e;
+    }
+    mark.assign(sn.size(), 0);
+    y.assign(std::size_t(n), 0.0);
+    all.resize(sn.size());
+    for (std::size_t t = 0; t < sn.size(); ++t)
+        all[t] = std::int64_t(t);
+    stamp = 0;
+}
+
+void CholmodSolver::Impl::forward(double* yv, const std::vector<std::int64_t>& ids) const {
+    const auto* lp = static_cast<const std::int64_t*>(L->p);
+    const auto* lx = static_cast<const double*>(L->x);
+    for (const std::int64_t id : ids) {
+        const Supernode& s = sn[std::size_t(id)];
+        // Within the supernode: column col's first last − 1 − col rows are col + 1 … last − 1.
+        for (std::int64_t col = s.first; col < s.last; ++col) {
+            const double yc = yv[col];
+            const double* v = lx + lp[col] + 1;
+            for (std::int64_t r = col + 1; r < s.last; ++r)
+                yv[r] -= *v++ * yc;
+        }
+        // The shared rows, four columns at a time (each column's values follow its rows
+        // within the supernode).
+        for (std::int64_t col = s.first; col < s.last; col += 4) {
+            const int w = int(std::min<std::int64_t>(4, s.last - col));
+            const double* v[4];
+            double a[4] = {0, 0, 0, 0};
+            for (int i = 0; i < 4; ++i) {
+                const std::int64_t ci = col + std::min(i, w - 1);
+                v[i] = lx + lp[ci] + 1 + (s.last - 1 - ci);
+                a[i] = i < w ? yv[ci] : 0.0;
+            }
+            if (a[0] == 0.0 && a[1] == 0.0 && a[2] == 0.0 && a[3] == 0.0)
+                continue;
+            for (std::int64_t r = s.run_begin; r < s.run_end; ++r) {
+                double* dst = yv + run_row[r];
+                const std::int32_t len = run_len[r];
+                for (std::int32_t k = 0; k < len; ++k)
+                    dst[k] -= (v[0][k] * a[0] + v[1][k] * a[1]) + (v[2][k] * a[2] + v[3][k] * a[3]);
+                for (int i = 0; i < 4; ++i)
+                    v[i] += len;
+            }
+        }
+        for (std::int64_t col = s.first; col < s.last; ++col)
+            yv[col] /= lx[lp[col]];
+    }
+}
+
+void CholmodSolver::Impl::backward(double* yv, const std::vector<std::int64_t>& ids) const {
+    const auto* lp = static_cast<const std::int64_t*>(L->p);
+    const auto* lx = static_cast<const double*>(L->x);
+    for (auto it = ids.rbegin(); it != ids.rend(); ++it) {
+        const Supernode& s = sn[std::size_t(*it)];
+        // The shared rows first, four columns at a time: y_c −= Σ_r L_rc x_r.
+        for (std::int64_t col = s.first; col < s.last; col += 4) {
+            const int w = int(std::min<std::int64_t>(4, s.last - col));
+            const double* v[4];
+            for (int i = 0; i < 4; ++i) {
+                const std::int64_t ci = col + std::min(i, w - 1);
+                v[i] = lx + lp[ci] + 1 + (s.last - 1 - ci);
+            }
+            double sum[4] = {0, 0, 0, 0};
+            for (std::int64_t r = s.run_begin; r < s.run_end; ++r) {
+                const double* x = yv + run_row[r];
+                const std::int32_t len = run_len[r];
+                for (std::int32_t k = 0; k < len; ++k) {
+                    sum[0] += v[0][k] * x[k];
+                    sum[1] += v[1][k] * x[k];
+                    sum[2] += v[2][k] * x[k];
+                    sum[3] += v[3][k] * x[k];
+                }
+                for (int i = 0; i < 4; ++i)
+                    v[i] += len;
+            }
+            for (int i = 0; i < w; ++i)
+                yv[col + i] -= sum[i];
+        }
+        // Within the supernode, backwards.
+        for (std::int64_t col = s.last - 1; col >= s.first; --col) {
+            const double* v = lx + lp[col] + 1;
+            double sum = 0;
+            for (std::int64_t r = col + 1; r < s.last; ++r)
+                sum += *v++ * yv[r];
+            yv[col] -= sum;
+        }
+    }
+}
 
 CholmodSolver::CholmodSolver(SolverOptions opt) : impl_(new Impl), opt_(std::move(opt)) {
     cholmod_common& c = impl_->c;
@@ -281,6 +438,7 @@ void CholmodSolver::factorize(const SparseUpper& a) {
     if (impl_->L)
         cholmod_l_free_factor(&impl_->L, &c);
     impl_->L = cholmod_l_copy_factor(impl_->symbolic, &c);
+    impl_->sn.clear(); // the description of the new factor is built on first use
     {
         const BlasThreads one;
         if (!cholmod_l_factorize(&A, impl_->L, &c) || c.status != CHOLMOD_OK)
@@ -305,6 +463,24 @@ void CholmodSolver::reset() {
 }
 
 void CholmodSolver::solve(const std::vector<double>& b, std::vector<double>& x) {
+    if (can_solve_subset()) { // the updatable factor: our own solve (Impl::prepare)
+        const auto t0 = std::chrono::steady_clock::now();
+        Impl& im = *impl_;
+        const auto n = std::int64_t(im.L->n);
+        im.prepare();
+        const auto* perm = static_cast<const std::int64_t*>(im.L->Perm);
+        double* y = im.y.data();
+        for (std::int64_t j = 0; j < n; ++j)
+            y[j] = b[perm[j]];
+        im.forward(y, im.all);
+        im.backward(y, im.all);
+        x.resize(std::size_t(n));
+        for (std::int64_t j = 0; j < n; ++j)
+            x[perm[j]] = y[j];
+        stats_.solve_s += seconds_since(t0);
+        ++stats_.solves;
+        return;
+    }
     cholmod_common& c = impl_->c;
     const auto t0 = std::chrono::steady_clock::now();
     cholmod_dense B{};
@@ -325,6 +501,54 @@ void CholmodSolver::solve(const std::vector<double>& b, std::vector<double>& x) 
     stats_.solve_s += seconds_since(t0);
     ++stats_.solves;
     stats_.peak_bytes = std::max(stats_.peak_bytes, double(c.memory_usage));
+}
+
+bool CholmodSolver::can_solve_subset() const {
+    return impl_->L && !impl_->L->is_super && !impl_->L->is_ll;
+}
+
+void CholmodSolver::solve_subset(const std::vector<double>& b, const std::vector<std::int64_t>& set,
+                                 std::vector<double>& x) {
+    if (!can_solve_subset())
+        throw std::logic_error("solve_subset needs an updatable (simplicial LDLᵀ) factor");
+    Impl& im = *impl_;
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto n = std::int64_t(im.L->n);
+    const auto* perm = static_cast<const std::int64_t*>(im.L->Perm);
+    const auto* lnz = static_cast<const std::int64_t*>(im.L->nz);
+    im.prepare();
+    // The reach: the supernodes of the set's columns and their ancestors (every row of a column
+    // is an ancestor; the parent of a supernode is that of its smallest shared row). Whole
+    // supernodes are solved, in the full solve's order: on the reach the operations are those of
+    // the full solve, which outside it only adds exact zeros.
+    ++im.stamp;
+    im.reach.clear();
+    for (const std::int64_t k : set)
+        for (std::int64_t t = im.sn_of[im.inv_perm[k]]; t >= 0 && im.mark[t] != im.stamp;) {
+            im.mark[t] = im.stamp;
+            im.reach.push_back(t);
+            const Impl::Supernode& s = im.sn[std::size_t(t)];
+            t = s.parent >= 0 ? im.sn_of[s.parent] : -1;
+        }
+    std::sort(im.reach.begin(), im.reach.end()); // descendants before ancestors
+    double* y = im.y.data();
+    for (const std::int64_t t : im.reach)
+        for (std::int64_t c = im.sn[t].first; c < im.sn[t].last; ++c)
+            y[c] = 0.0;
+    for (const std::int64_t k : set)
+        y[im.inv_perm[k]] = b[k];
+    im.forward(y, im.reach);
+    im.backward(y, im.reach);
+    x.assign(std::size_t(n), 0.0);
+    double work = 0;
+    for (const std::int64_t t : im.reach)
+        for (std::int64_t c = im.sn[t].first; c < im.sn[t].last; ++c) {
+            x[perm[c]] = y[c];
+            work += double(lnz[c]);
+        }
+    stats_.subset_s += seconds_since(t0);
+    ++stats_.subset_solves;
+    stats_.subset_work += work / std::max(1.0, stats_.nnz_factor);
 }
 
 void CholmodSolver::modify(const std::vector<RankOne>& add, const std::vector<RankOne>& remove,

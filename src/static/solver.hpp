@@ -56,6 +56,10 @@ struct SolverOptions {
 struct SolverStats {
     double analyze_s = 0, factor_s = 0, solve_s = 0, update_s = 0;
     long solves = 0, updates = 0, factorizations = 0;
+    /// Solves on a subset (solve_subset): their number, wall seconds, and the nonzeros of L they
+    /// visited, as a fraction of a full solve's, summed (mean = subset_work / subset_solves).
+    long subset_solves = 0;
+    double subset_s = 0, subset_work = 0;
     double nnz_factor = 0; ///< nonzeros of L
     double peak_bytes = 0; ///< CHOLMOD's peak memory
     double flops = 0;      ///< factorisation flops
@@ -74,6 +78,15 @@ public:
     void reset();
     /// x = A⁻¹ b (free-DOF vectors).
     void solve(const std::vector<double>& b, std::vector<double>& x);
+    /// x = A⁻¹ b where b is zero outside `set` (free indices, each once), computed only on `set`
+    /// and the ancestors of its DOFs in the elimination tree (their reach): x is exact there and
+    /// set to zero elsewhere (docs/quasi_static.md §3.2). The factor must be updatable (simplicial
+    /// LDLᵀ). Its cost is the nonzeros of L in the reach's columns, once down and once up, instead
+    /// of all of L.
+    void solve_subset(const std::vector<double>& b, const std::vector<std::int64_t>& set,
+                      std::vector<double>& x);
+    /// True when solve_subset can be used (an updatable factor exists).
+    bool can_solve_subset() const;
     /// A ← A ± Σ coef·v vᵀ over the terms (restricted to free DOFs); terms with a negative
     /// coefficient go the other way. Updates are applied before downdates.
     void modify(const std::vector<RankOne>& add, const std::vector<RankOne>& remove,

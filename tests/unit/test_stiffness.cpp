@@ -314,5 +314,101 @@ TEST(Stiffness, RegionEvaluationIsExactOnItsCore) {
     }
 }
 
+// (e) The solves with the updatable factor (ours, by supernodes and runs of rows:
+// CholmodSolver::solve) agree with CHOLMOD's supernodal solve, before and after rank-one
+// updates; and a solve on a subset
+// (solve_subset) is the full solve on that subset, bit for bit: it does the same operations on
+// the set's reach in the same order, and every other column only adds exact zeros.
+TEST(Stiffness, OwnSolvesMatchCholmodAndSubsetSolvesAreExact) {
+    Experiment ex = small_punch(1.0);
+    qs::StaticModel model(*ex.sim);
+    qs::FreeDofs f(model);
+    const qs::SparseUpper a = qs::assemble(model, f, 0.0);
+    qs::CholmodSolver ours; // updatable: the LDLᵀ of the sequential solver
+    ASSERT_NO_THROW(ours.factorize(a));
+    ASSERT_TRUE(ours.can_solve_subset());
+    const std::size_t n = std::size_t(a.n);
+    std::mt19937 gen(11);
+    std::uniform_real_distribution<double> dist(-1.0, 1.0);
+    std::vector<double> b(n);
+    for (double& v : b)
+        v = dist(gen);
+    // The relative residual of a backward-stable solve is a small multiple of ε·cond(K)
+    // (cond ≈ 1e5 in these units for this sample); 1e-9 leaves a wide margin above that and is
+    // far below any wrong answer (O(1)).
+    auto residual = [&](const qs::SparseUpper& m, const std::vector<double>& x) {
+        std::vector<double> kx;
+        qs::multiply_upper(m, x, kx);
+        double r = 0, bn = 0;
+        for (std::size_t k = 0; k < n; ++k) {
+            r += (kx[k] - b[k]) * (kx[k] - b[k]);
+            bn += b[k] * b[k];
+        }
+        return std::sqrt(r / bn);
+    };
+    auto check = [&](const qs::SparseUpper& m, const char* when) {
+        qs::SolverOptions so;
+        so.updatable = false; // CHOLMOD's own (supernodal) solve
+        qs::CholmodSolver ref(so);
+        ref.factorize(m);
+        ASSERT_FALSE(ref.can_solve_subset());
+        std::vector<double> x, xr;
+        ours.solve(b, x);
+        ref.solve(b, xr);
+        EXPECT_LT(residual(m, x), 1e-9) << when;
+        EXPECT_LT(residual(m, xr), 1e-9) << when;
+        double diff = 0;
+        for (std::size_t k = 0; k < n; ++k)
+            diff = std::max(diff, std::abs(x[k] - xr[k]));
+        EXPECT_LT(diff, 1e-9 * max_abs(xr)) << when;
+        // A subset: the DOFs of a few elements near the interface, and its right-hand side.
+        std::vector<std::int64_t> set;
+        std::vector<double> bs(n, 0.0);
+        for (std::size_t e = 0; e < model.elements(); e += 9)
+            for (int c = 0; c < 3; ++c)
+                if (const std::int64_t k = f.index[3 * e + c]; k >= 0) {
+                    set.push_back(k);
+                    bs[std::size_t(k)] = b[std::size_t(k)];
+                }
+        ASSERT_GT(set.size(), 10u);
+        std::vector<double> xs, xf;
+        ours.solve_subset(bs, set, xs);
+        ours.solve(bs, xf);
+        for (const std::int64_t k : set)
+            EXPECT_EQ(xs[std::size_t(k)], xf[std::size_t(k)]) << when << ", DOF " << k;
+        EXPECT_LT(ours.stats().subset_work / double(ours.stats().subset_solves), 1.0);
+    };
+    check(a, "after the factorisation");
+    // Break every eleventh pair of the half-space, twelve of them (scattered: no piece comes
+    // loose, which would leave K singular): the factor is updated (its pattern stays that of the
+    // intact lattice), and the matrix of the new faces is assembled afresh for the reference.
+    std::vector<qs::RankOne> old_terms, new_terms;
+    qs::RankOne t[8];
+    int broken = 0;
+    const Lattice& lat = ex.sim->lattice();
+    const int half_space = lat.body.at(std::size_t(lat.groups.at(ex.support_group).at(0)));
+    for (std::size_t p = 0; p < model.pairs() && broken < 12; p += 11) {
+        if (!model.bonded(p) || lat.body[std::size_t(model.pair_i(p))] != half_space ||
+            lat.body[std::size_t(model.pair_j(p))] != half_space)
+            continue;
+        auto collect = [&](std::vector<qs::RankOne>& out) {
+            for (int k = 0, m = model.pair_terms(p, t); k < m; ++k)
+                out.push_back(t[k]);
+            for (const int e : {model.pair_i(p), model.pair_j(p)})
+                for (int k = 0, m = model.element_terms(e, t); k < m; ++k)
+                    out.push_back(t[k]);
+        };
+        old_terms.clear();
+        new_terms.clear();
+        collect(old_terms);
+        model.unbond(p, qs::Face::open);
+        collect(new_terms);
+        ours.modify(new_terms, old_terms, f);
+        ++broken;
+    }
+    ASSERT_EQ(broken, 12);
+    check(qs::assemble(model, f, 0.0), "after rank-one updates");
+}
+
 } // namespace
 } // namespace mcafrac

@@ -434,6 +434,54 @@ TEST(Condensation, LooseActiveSetRoundsGiveTheSameSequence) {
     EXPECT_GT(changes, 0); // the loose rounds changed faces
 }
 
+// The friction iteration's directions solved on the sliding faces' region only (subset solves,
+// docs/quasi_static.md §3.2) are the iterates of full solves: the same breaks, and forces equal
+// to round-off. With the inner zone, as the runs use it.
+TEST(Condensation, SubsetSolvesGiveTheSameSequence) {
+    long subset = 0;
+    for (const double e : {1.0, 10.0}) {
+        const Config cfg = small_punch("tension", e);
+        Experiment ea = build_experiment(cfg), eb = build_experiment(cfg);
+        qs::SlaOptions oa = options(ea), ob = options(eb);
+        oa.subset_solves = false;
+        ASSERT_TRUE(ob.subset_solves);
+        oa.zone = zone_of(ea, 3e-3);
+        ob.zone = zone_of(eb, 3e-3);
+        oa.inner_zone = near_contact(ea, 2e-3);
+        ob.inner_zone = near_contact(eb, 2e-3);
+        qs::Sla a(*ea.sim, oa), b(*eb.sim, ob);
+        double ma = 2e-3, mb = 2e-3;
+        const History ha = run(a, 60,
+                               [&](const qs::ZoneTooSmall&z) {
+                                   EXPECT_TRUE(z.inner);
+                                   a.set_inner_zone(near_contact(ea, ma *= 2));
+                               }),
+                      hb = run(b, 60, [&](const qs::ZoneTooSmall&z) {
+                          EXPECT_TRUE(z.inner);
+                          b.set_inner_zone(near_contact(eb, mb *= 2));
+                      });
+        ASSERT_GE(ha.broken.size(), 5u) << "e=" << e;
+        std::vector<std::size_t> sa = ha.broken, sb = hb.broken;
+        std::sort(sa.begin(), sa.end());
+        std::sort(sb.begin(), sb.end());
+        EXPECT_EQ(sa, sb) << "e=" << e;
+        // Both solutions are refined to 1e-8 of the load; 1e-7 is ten times that.
+        ASSERT_EQ(ha.force.size(), hb.force.size()) << "e=" << e;
+        for (std::size_t k = 0; k < ha.force.size(); ++k)
+            EXPECT_NEAR(hb.force[k], ha.force[k], 1e-7 * ha.force[0])
+                << "e=" << e << " solve " << k;
+        EXPECT_EQ(a.solver_stats().subset_solves, 0);
+        subset += b.solver_stats().subset_solves;
+        std::printf("e=%g: %zu breaks; full solves %ld / %ld, subset solves %ld (mean %.2f of "
+                    "the factor)\n",
+                    e, hb.broken.size(), a.solver_stats().solves, b.solver_stats().solves,
+                    b.solver_stats().subset_solves,
+                    b.solver_stats().subset_work /
+                        double(std::max(1L, b.solver_stats().subset_solves)));
+    }
+    EXPECT_GT(subset, 0); // faces slid, and their directions were solved on subsets
+}
+
 // The run driver: a zone so small that the deferred check finds a violation after later breaks
 // starts the run again with a larger zone, and the result is the uncondensed one. In shear the
 // half-space cracks below the contact, outside a zone of the punch and one row; frictionless, so
