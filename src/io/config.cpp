@@ -307,6 +307,7 @@ std::vector<Section> schema(Config& c) {
                      {"zone_margin", &r.zone_margin, "m", ge(0)},
                      {"inner_zone_margin", &r.inner_zone_margin, "m", ge(0)},
                      {"zone_check_batch", &r.zone_check_batch, "", ge(1)},
+                     {"zone_warning", &r.zone_warning, "", between('[', 0, 1, ')')},
                      {"blas_threads", &r.blas_threads, "", ge(1)},
                  }});
     s.push_back({{"output"},

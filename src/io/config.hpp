@@ -106,6 +106,10 @@ struct Config {
         /// Solves whose check outside the zone is done together (one back substitution for
         /// all; a violation found late restarts the run with a larger zone). ≥ 1
         int zone_check_batch = 16;
+        /// A checked solve in which a pair outside the zone reaches this fraction of the zone's
+        /// largest failure index grows the zone in place, before a later check would find it
+        /// critical and restart the run; 0 = off. [0, 1); docs/quasi_static.md §4.4
+        double zone_warning = 0.9;
         /// Quasi-static: BLAS threads of the zone's one-time factorisation and of the batched
         /// back substitutions (≥ 1). Faster on an idle machine; the results then differ from one
         /// thread's at round-off, and beside another busy process threaded BLAS is several

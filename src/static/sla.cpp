@@ -59,6 +59,7 @@ Sla::~Sla() {
 
 void Sla::set_zone(std::vector<std::uint8_t> zone, std::vector<std::uint8_t> inner_zone) {
     wait_check(); // it reads the zone's condensation
+    warned_ = ~std::size_t(0);
     gcr_.open = false;
     cond_.reset(); // its factor first: the new one may be large
     outer_ = Level{};
@@ -288,6 +289,23 @@ void Sla::change_face(std::size_t p, Face f, bool unbond) {
     else
         model_.set_face(p, f);
     collect(new_terms);
+    // Terms the change leaves as they were (a closed face that starts or stops sliding keeps its
+    // normal spring and its elements' many-body terms) would be added and removed again:
+    // dropped, which is exact and saves their updates.
+    for (std::size_t a = 0; a < old_terms.size();) {
+        const auto same = std::find_if(new_terms.begin(), new_terms.end(), [&](const RankOne& t) {
+            const RankOne& o = old_terms[a];
+            return t.coef == o.coef && t.size == o.size &&
+                   std::equal(t.dof, t.dof + t.size, o.dof) &&
+                   std::equal(t.val, t.val + t.size, o.val);
+        });
+        if (same == new_terms.end()) {
+            ++a;
+            continue;
+        }
+        new_terms.erase(same);
+        old_terms.erase(old_terms.begin() + std::ptrdiff_t(a));
+    }
     if (check_model_)
         face_log_.push_back({p, f, std::int8_t(model_.slip_sign(p)), unbond});
     const SolverStats& st = solver_.stats();
@@ -653,19 +671,18 @@ void Sla::finish_zone_solve() {
         check(); // the full state now; critical() compares the pairs outside at once
 }
 
-std::size_t Sla::outside_critical(const StaticModel& m, double fmax, const LinearState& st,
-                                  const std::vector<Stress>& tensors,
-                                  const std::vector<std::uint8_t>& zone) const {
-    // A bonded, breakable pair outside the zone at or within the tie margin of the zone's
-    // largest failure index would break now (or together with the zone's critical pairs).
+std::pair<std::size_t, double> Sla::outside_nearest(const StaticModel& m, const LinearState& st,
+                                                    const std::vector<Stress>& tensors,
+                                                    const std::vector<std::uint8_t>& zone) const {
+    std::pair<std::size_t, double> best{m.pairs(), 0.0};
     for (std::size_t p = 0; p < m.pairs(); ++p) {
         if (zone[p] || !m.bonded(p) || (opt_.rule.interface_only && !interface_[p]))
             continue;
         const double f = m.failure_index(st, tensors, p, opt_.rule);
-        if (f > 0.0 && f >= fmax * (1.0 - opt_.tie))
-            return p;
+        if (f > best.second)
+            best = {p, f};
     }
-    return m.pairs();
+    return best;
 }
 
 Sla::Checked Sla::run_checks(std::vector<Pending> batch, const std::vector<std::uint8_t>& zone,
@@ -702,8 +719,17 @@ Sla::Checked Sla::run_checks(std::vector<Pending> batch, const std::vector<std::
                 c.closes = true;
                 break;
             }
-        if (bad == m.pairs() && batch[k].fmax >= 0.0)
-            bad = outside_critical(m, batch[k].fmax, c.state, c.tensors, zone);
+        if (bad == m.pairs() && batch[k].fmax > 0.0) {
+            // A bonded pair outside at or within the tie margin of the zone's largest failure
+            // index would break now (or together with the zone's critical pairs).
+            const auto [p, f] = outside_nearest(m, c.state, c.tensors, zone);
+            const double fmax = batch[k].fmax;
+            if (f > 0.0 && f >= fmax * (1.0 - opt_.tie))
+                bad = p;
+            else if (opt_.zone_warning > 0.0 && f >= opt_.zone_warning * fmax &&
+                     c.warn_pair >= m.pairs())
+                c.warn_pair = p;
+        }
         if (bad < m.pairs()) { // check_model_ is behind now: resynchronised by apply_checked
             c.violation = true;
             c.bad_id = batch[k].id;
@@ -738,6 +764,8 @@ void Sla::apply_checked(Checked& c) {
                                     : "a pair outside the breaking zone is the next to break",
                            c.bad_id < solutions_);
     }
+    if (c.warn_pair < model_.pairs() && warned_ >= model_.pairs())
+        warned_ = c.warn_pair;
     if (!c.ids.empty())
         std::swap(last_, c);
 }
@@ -931,12 +959,14 @@ double Sla::critical(std::vector<std::size_t>& pairs) {
     if (cond_) {
         if (pending_.empty()) { // checked at the solve: the state is the full one
             const ScopeTimer timer(times_.criteria);
-            const std::size_t p = outside_critical(model_, fmax, state_, tensors_, zone_pairs());
-            if (p < model_.pairs()) {
+            const auto [p, f] = outside_nearest(model_, state_, tensors_, zone_pairs());
+            if (fmax > 0.0 && f > 0.0 && f >= fmax * (1.0 - opt_.tie)) {
                 pairs.clear();
                 throw ZoneTooSmall(p, false,
                                    "a pair outside the breaking zone is the next to break");
             }
+            if (fmax > 0.0 && opt_.zone_warning > 0.0 && f >= opt_.zone_warning * fmax)
+                warned_ = p;
         } else {
             pending_.back().fmax = fmax;
             if (beside_) {
@@ -954,6 +984,15 @@ double Sla::critical(std::vector<std::size_t>& pairs) {
             } else if (std::int64_t(pending_.size()) >= opt_.check_batch) {
                 check();
             }
+        }
+        // A pair outside the zone near its threshold in a checked solve: the zone grows in
+        // place now, once every solve so far is checked (a violation among them is late).
+        if (warned_ < model_.pairs()) {
+            const std::size_t p = warned_;
+            pairs.clear();
+            check();
+            warned_ = ~std::size_t(0);
+            throw ZoneTooSmall(p, false, "a pair outside the breaking zone nears its threshold");
         }
     }
     return fmax > 0.0 ? fmax : 0.0;

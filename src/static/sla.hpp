@@ -68,6 +68,11 @@ struct SlaOptions {
     /// found late raises ZoneTooSmall with `late`: the breaks since the last check are not the
     /// uncondensed sequence, and the caller must start again with a larger zone.
     int check_batch = 1;
+    /// A checked solve in which a bonded pair outside the zone reaches this fraction of the
+    /// zone's largest failure index raises ZoneTooSmall (not late) at the next critical(), after
+    /// the pending solves are checked: the zone then grows in place before the pair is critical,
+    /// instead of a later check finding it late (a restart). 0 = off (docs/quasi_static.md §4.4).
+    double zone_warning = 0;
     /// Threads for the deferred checks: with 2 or more, each batch is checked on a second thread
     /// while the solves go on (docs/quasi_static.md §4.4); 0 = the explicit solver's rule
     /// (omp_get_max_threads() when OMP_NUM_THREADS is set, else 1).
@@ -205,11 +210,11 @@ private:
     /// After a zone solve: the solution on the zone's T, the zone's state, the driven-row
     /// reaction, the inner zone's check; the check outside the zone is queued (check()).
     void finish_zone_solve();
-    /// A bonded pair outside the zone that would break at the zone's largest failure index
-    /// fmax in the full state `st` (with its element tensors); pairs() if none.
-    std::size_t outside_critical(const StaticModel& m, double fmax, const LinearState& st,
-                                 const std::vector<Stress>& tensors,
-                                 const std::vector<std::uint8_t>& zone) const;
+    /// The bonded pair outside the zone with the largest failure index in the full state `st`
+    /// (with its element tensors), and that index; (pairs(), 0) if none.
+    std::pair<std::size_t, double> outside_nearest(const StaticModel& m, const LinearState& st,
+                                                   const std::vector<Stress>& tensors,
+                                                   const std::vector<std::uint8_t>& zone) const;
     /// Support reaction (unit load) of a state: the support elements' internal force component.
     double support_reaction(const StaticModel& m, const LinearState& st) const;
     /// force_ and support_ from the current state (full, or with a region exact on its core, for
@@ -313,8 +318,11 @@ private:
         long bad_id = 0;        ///< that entry's solve
         std::size_t pair = 0;   ///< the violating pair
         bool closes = false;    ///< an open face outside closes (else a pair breaks)
-        std::vector<double> u;  ///< full solution of the last entry checked
-        LinearState state;      ///< its state and tensors (on check_model_'s faces)
+        /// A checked solve's pair outside the zone at or above SlaOptions::zone_warning of the
+        /// zone's largest failure index (pairs() if none).
+        std::size_t warn_pair = ~std::size_t(0);
+        std::vector<double> u; ///< full solution of the last entry checked
+        LinearState state;     ///< its state and tensors (on check_model_'s faces)
         std::vector<Stress> tensors;
         double seconds = 0;
     };
@@ -348,6 +356,7 @@ private:
     /// (ids.back(); for check() when that is the current solve). ids empty: none.
     Checked last_;
     std::vector<std::pair<long, double>> checked_supports_;
+    std::size_t warned_ = ~std::size_t(0); ///< a pair of a Checked::warn_pair, for critical()
     long solutions_ = 0;
     std::vector<std::uint8_t> variable_; ///< per pair: may change state (both elements in zone)
     std::size_t zone_count_ = 0;

@@ -52,25 +52,6 @@ double peak_rss() {
     return 0.0;
 }
 
-/// The box around the elements of the interface pairs (the contact), and the distance of a point
-/// from it (0 inside).
-struct ContactBox {
-    double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
-    explicit ContactBox(const Simulation& sim) {
-        for (std::size_t p = 0; p < sim.pr.m; ++p)
-            if (sim.pr.interface[p])
-                for (const int e : {sim.pr.i[p], sim.pr.j[p]}) {
-                    x0 = std::min(x0, sim.el.x_ref[e]);
-                    x1 = std::max(x1, sim.el.x_ref[e]);
-                    y0 = std::min(y0, sim.el.y_ref[e]);
-                    y1 = std::max(y1, sim.el.y_ref[e]);
-                }
-    }
-    double distance(double x, double y) const {
-        return std::hypot(std::max({x0 - x, 0.0, x - x1}), std::max({y0 - y, 0.0, y - y1}));
-    }
-};
-
 /// The breaking zone of run.zone = "auto": every element of the driven body, and the elements
 /// within `margin` of the contact box.
 std::vector<std::uint8_t> breaking_zone(const Simulation& sim, const Experiment& ex,
@@ -79,7 +60,7 @@ std::vector<std::uint8_t> breaking_zone(const Simulation& sim, const Experiment&
     const std::size_t n = sim.el.n;
     std::vector<std::uint8_t> zone(n, 0);
     const int driven_body = lat.body.at(std::size_t(lat.groups.at(ex.driven_group).at(0)));
-    const ContactBox box(sim);
+    const qs::ContactBox box(sim);
     for (std::size_t e = 0; e < n; ++e)
         zone[e] =
             lat.body[e] == driven_body || box.distance(sim.el.x_ref[e], sim.el.y_ref[e]) <= margin;
@@ -90,58 +71,33 @@ std::vector<std::uint8_t> breaking_zone(const Simulation& sim, const Experiment&
 /// both elements of the pair and two more element sizes.
 double grown_margin(const Simulation& sim, double margin, std::size_t pair, double d,
                     double factor) {
-    const ContactBox box(sim);
+    const qs::ContactBox box(sim);
     double need = 0;
     for (const int e : {sim.pr.i[pair], sim.pr.j[pair]})
         need = std::max(need, box.distance(sim.el.x_ref[e], sim.el.y_ref[e]));
     return std::max(factor * margin, need + 2 * d);
 }
 
-/// The inner zone's margins around the contact box, per side (m): left (−x), right (+x), below
-/// (−y), above (+y). An element is in the zone when its distances beyond the box, each divided by
-/// the margin of its side, have a 2-norm ≤ 1 (with four equal margins: within that distance of
-/// the box, as the breaking zone).
-struct SideMargins {
-    double side[4];
-    explicit SideMargins(double all) : side{all, all, all, all} {}
-    double largest() const { return std::max({side[0], side[1], side[2], side[3]}); }
-    /// Distances beyond the box in x and y (≥ 0) and the indices of their sides.
-    static void beyond(const ContactBox& b, double x, double y, double& dx, int& sx, double& dy,
-                       int& sy) {
-        dx = x < b.x0 ? b.x0 - x : std::max(x - b.x1, 0.0);
-        sx = x < b.x0 ? 0 : 1;
-        dy = y < b.y0 ? b.y0 - y : std::max(y - b.y1, 0.0);
-        sy = y < b.y0 ? 2 : 3;
-    }
-    bool contains(const ContactBox& b, double x, double y) const {
-        double dx, dy;
-        int sx, sy;
-        beyond(b, x, y, dx, sx, dy, sy);
-        return std::hypot(dx / side[sx], dy / side[sy]) <= 1.0;
-    }
-};
+} // namespace
 
-/// The inner zone of run.zone = "auto": the elements of every body within the side margins.
-std::vector<std::uint8_t> inner_zone(const Simulation& sim, const SideMargins& mg) {
-    const ContactBox box(sim);
+namespace qs {
+
+std::vector<std::uint8_t> inner_zone(const Simulation& sim, const qs::SideMargins& mg) {
+    const qs::ContactBox box(sim);
     std::vector<std::uint8_t> zone(sim.el.n, 0);
     for (std::size_t e = 0; e < sim.el.n; ++e)
         zone[e] = mg.contains(box, sim.el.x_ref[e], sim.el.y_ref[e]);
     return zone;
 }
 
-/// The side margins after a pair outside the inner zone was found: only the sides beyond which
-/// one of its elements lies grow (the damage runs into the half-space, not into the punch above
-/// the contact), each ×factor and at least to that element + two element sizes (×√2 when the
-/// element lies beyond two sides, so that it is inside afterwards).
-SideMargins grown_sides(const Simulation& sim, SideMargins mg, std::size_t pair, double d,
-                        double factor) {
-    const ContactBox box(sim);
-    SideMargins out = mg;
+qs::SideMargins grown_sides(const Simulation& sim, qs::SideMargins mg, std::size_t pair, double d,
+                            double factor) {
+    const qs::ContactBox box(sim);
+    qs::SideMargins out = mg;
     for (const int e : {sim.pr.i[pair], sim.pr.j[pair]}) {
         double dx, dy;
         int sx, sy;
-        SideMargins::beyond(box, sim.el.x_ref[e], sim.el.y_ref[e], dx, sx, dy, sy);
+        qs::SideMargins::beyond(box, sim.el.x_ref[e], sim.el.y_ref[e], dx, sx, dy, sy);
         if (mg.contains(box, sim.el.x_ref[e], sim.el.y_ref[e]))
             continue;
         const double corner = dx > 0 && dy > 0 ? std::sqrt(2.0) : 1.0;
@@ -153,7 +109,7 @@ SideMargins grown_sides(const Simulation& sim, SideMargins mg, std::size_t pair,
     return out;
 }
 
-} // namespace
+} // namespace qs
 
 qs::SlaOptions sla_options(const Experiment& ex) {
     const Lattice& lat = ex.sim->lattice();
@@ -184,8 +140,8 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     bool use_inner = use_zone && cfg.run.zone == "auto";
     const double d = cfg.geometry.element_size;
     // Automatic: a quarter of the zone's margin, and at least four elements.
-    SideMargins inner_margin(cfg.run.inner_zone_margin > 0 ? cfg.run.inner_zone_margin
-                                                           : std::max(0.25 * margin, 4 * d));
+    qs::SideMargins inner_margin(cfg.run.inner_zone_margin > 0 ? cfg.run.inner_zone_margin
+                                                               : std::max(0.25 * margin, 4 * d));
     int zone_growths = 0, inner_growths = 0;
     auto zone_for = [&](double mg) {
         std::vector<std::uint8_t> z;
@@ -199,13 +155,14 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
         return z;
     };
     // Empty once it would cover the zone (Sla then keeps one level).
-    auto inner_for = [&](const SideMargins& mg) {
+    auto inner_for = [&](const qs::SideMargins& mg) {
         std::vector<std::uint8_t> z;
         if (use_inner)
             z = inner_zone(sim, mg);
         return z;
     };
     so.check_batch = cfg.run.zone_check_batch;
+    so.zone_warning = cfg.run.zone_warning;
     so.blas_threads = cfg.run.blas_threads;
     const std::vector<std::uint8_t> bonded0 = sim.pr.bonded; // write_state changes them
     std::unique_ptr<qs::Sla> sla_ptr;
@@ -290,7 +247,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                         // zone's size, a few seconds, against every later solve on a larger
                         // factor).
                         if (inner) {
-                            const SideMargins grown =
+                            const qs::SideMargins grown =
                                 grown_sides(sim, inner_margin, z.pair, d, 1.5);
                             std::fprintf(stderr,
                                          "mcafrac: %s (pair %d-%d at x = %.4g m, y = %.4g m); the "

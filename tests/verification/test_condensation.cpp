@@ -482,6 +482,66 @@ TEST(Condensation, SubsetSolvesGiveTheSameSequence) {
     EXPECT_GT(subset, 0); // faces slid, and their directions were solved on subsets
 }
 
+// The inner zone's margins per side (docs/quasi_static.md §4.3): with equal margins the zone is
+// the rounded box of the breaking zone's rule; a pair found outside grows only the sides it
+// lies beyond, and lies inside afterwards.
+TEST(Condensation, InnerZoneGrowsOnlyOnTheSidesTheDamageGoes) {
+    const Experiment ex = build_experiment(small_punch("tension", 1.0));
+    const Simulation& sim = *ex.sim;
+    const qs::ContactBox box(sim);
+    const double d = 1e-3, m0 = 2e-3;
+    const qs::SideMargins m(m0);
+    const std::vector<std::uint8_t> z0 = qs::inner_zone(sim, m);
+    for (std::size_t e = 0; e < sim.el.n; ++e)
+        EXPECT_EQ(z0[e] != 0, box.distance(sim.el.x_ref[e], sim.el.y_ref[e]) <= m0) << e;
+    auto mid = [&](std::size_t p, int c) {
+        const auto& v = c == 0 ? sim.el.x_ref : sim.el.y_ref;
+        return 0.5 * (v[std::size_t(sim.pr.i[p])] + v[std::size_t(sim.pr.j[p])]);
+    };
+    // The first pair found with its midpoint in the given window (x, y relative to the box).
+    auto pair_at = [&](double xlo, double xhi, double ylo, double yhi) {
+        for (std::size_t p = 0; p < sim.pr.m; ++p) {
+            const double x = mid(p, 0), y = mid(p, 1);
+            if (x > xlo && x < xhi && y > ylo && y < yhi)
+                return p;
+        }
+        ADD_FAILURE() << "no pair in the window";
+        return std::size_t(0);
+    };
+    auto inside = [&](const qs::SideMargins& mg, std::size_t p) {
+        return mg.contains(box, sim.el.x_ref[std::size_t(sim.pr.i[p])],
+                           sim.el.y_ref[std::size_t(sim.pr.i[p])]) &&
+               mg.contains(box, sim.el.x_ref[std::size_t(sim.pr.j[p])],
+                           sim.el.y_ref[std::size_t(sim.pr.j[p])]);
+    };
+    // Below the contact's middle, 4 mm down: only "below" grows.
+    const std::size_t below = pair_at(-1e-3, 1e-3, box.y0 - m0 - 2.5e-3, box.y0 - m0 - 1.5e-3);
+    ASSERT_FALSE(inside(m, below));
+    const qs::SideMargins g = qs::grown_sides(sim, m, below, d, 1.5);
+    EXPECT_TRUE(inside(g, below));
+    EXPECT_EQ(g.side[0], m0);
+    EXPECT_EQ(g.side[1], m0);
+    EXPECT_GT(g.side[2], 1.5 * m0 - 1e-15);
+    EXPECT_EQ(g.side[3], m0);
+    const std::vector<std::uint8_t> z1 = qs::inner_zone(sim, g);
+    for (std::size_t e = 0; e < sim.el.n; ++e) {
+        EXPECT_GE(z1[e], z0[e]) << e; // it only grows
+        if (z1[e] && !z0[e]) {        // and only below the contact
+            EXPECT_LT(sim.el.y_ref[e], box.y0) << e;
+        }
+    }
+    // Beyond the lower left corner: "left" and "below" grow, and the pair is inside.
+    const std::size_t corner =
+        pair_at(box.x0 - m0 - 3e-3, box.x0 - m0 - 1e-3, box.y0 - m0 - 3e-3, box.y0 - m0 - 1e-3);
+    ASSERT_FALSE(inside(m, corner));
+    const qs::SideMargins c = qs::grown_sides(sim, m, corner, d, 1.5);
+    EXPECT_TRUE(inside(c, corner));
+    EXPECT_GT(c.side[0], m0);
+    EXPECT_EQ(c.side[1], m0);
+    EXPECT_GT(c.side[2], m0);
+    EXPECT_EQ(c.side[3], m0);
+}
+
 // The run driver: a zone so small that the deferred check finds a violation after later breaks
 // starts the run again with a larger zone, and the result is the uncondensed one. In shear the
 // half-space cracks below the contact, outside a zone of the punch and one row; frictionless, so
@@ -501,7 +561,8 @@ TEST(Condensation, RunRestartsWhenADeferredCheckFails) {
         return nlohmann::json::parse(in);
     };
     const auto all = summary("all", "zone = \"all\"\n");
-    const auto small = summary("small", "zone_margin = 1e-6\nzone_check_batch = 64\n");
+    const auto small =
+        summary("small", "zone_margin = 1e-6\nzone_check_batch = 64\nzone_warning = 0\n");
     EXPECT_GE(small["zone"]["restarts"].get<int>(), 1);
     EXPECT_EQ(small["broken_pairs"], all["broken_pairs"]);
     EXPECT_NEAR(small["strength_Pa"].get<double>(), all["strength_Pa"].get<double>(),
@@ -509,6 +570,16 @@ TEST(Condensation, RunRestartsWhenADeferredCheckFails) {
     std::printf("restarts %d, growths %d, strength %.9g / %.9g Pa\n",
                 small["zone"]["restarts"].get<int>(), small["zone"]["growths"].get<int>(),
                 small["strength_Pa"].get<double>(), all["strength_Pa"].get<double>());
+    // With the early warning (run.zone_warning, the default 0.9) a pair outside the zone near
+    // its threshold grows the zone in place: fewer restarts, the same result.
+    const auto warned = summary("warned", "zone_margin = 1e-6\nzone_check_batch = 64\n");
+    EXPECT_LT(warned["zone"]["restarts"].get<int>(), small["zone"]["restarts"].get<int>());
+    EXPECT_GE(warned["zone"]["growths"].get<int>(), 1);
+    EXPECT_EQ(warned["broken_pairs"], all["broken_pairs"]);
+    EXPECT_NEAR(warned["strength_Pa"].get<double>(), all["strength_Pa"].get<double>(),
+                1e-7 * all["strength_Pa"].get<double>());
+    std::printf("with the warning: restarts %d, growths %d\n",
+                warned["zone"]["restarts"].get<int>(), warned["zone"]["growths"].get<int>());
     fs::remove_all(base);
 }
 
