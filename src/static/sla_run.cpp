@@ -154,6 +154,18 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
         }
         return z;
     };
+    // True when an element of the inner zone `z` outside the driven body (which the breaking
+    // zone holds whole) lies farther than `edge` from the contact box.
+    auto reaches_zone_edge = [&](const std::vector<std::uint8_t>& z, double edge) {
+        const Lattice& lat = sim.lattice();
+        const int driven_body = lat.body.at(std::size_t(lat.groups.at(ex.driven_group).at(0)));
+        const qs::ContactBox box(sim);
+        for (std::size_t e = 0; e < z.size(); ++e)
+            if (z[e] && lat.body[e] != driven_body &&
+                box.distance(sim.el.x_ref[e], sim.el.y_ref[e]) > edge)
+                return true;
+        return false;
+    };
     // Empty once it would cover the zone (Sla then keeps one level).
     auto inner_for = [&](const qs::SideMargins& mg) {
         std::vector<std::uint8_t> z;
@@ -266,18 +278,40 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                                          z.what(), i, j, mid_x, mid_y, margin, grown);
                             margin = grown;
                         }
-                        if (inner) {
+                        // The inner zone reaching the breaking zone's edge means the damage
+                        // does: the zone grows too, now (once every solve so far is checked: a
+                        // violation among them is late, a restart), not when a later check
+                        // finds a pair outside it critical, after the breaks since.
+                        bool outer = !inner;
+                        if (inner && reaches_zone_edge(inner_for(inner_margin), margin - 2 * d)) {
+                            try {
+                                sla.check();
+                            } catch (const qs::ZoneTooSmall& late) {
+                                if (late.late)
+                                    throw;
+                            }
+                            const double grown =
+                                std::max(2 * margin, inner_margin.largest() + 2 * d);
+                            std::fprintf(stderr,
+                                         "mcafrac: the inner zone reaches the breaking zone's "
+                                         "edge; the zone margin grows from %.4g m to %.4g m\n",
+                                         margin, grown);
+                            margin = grown;
+                            outer = true;
+                        }
+                        if (inner)
                             ++inner_growths;
-                            sla.set_inner_zone(inner_for(inner_margin));
-                        } else {
+                        if (outer) {
                             ++zone_growths;
                             const std::vector<std::uint8_t> z1 = zone_for(margin);
                             sla.set_zone(z1, z1.empty() ? std::vector<std::uint8_t>{}
                                                         : inner_for(inner_margin));
+                        } else {
+                            sla.set_inner_zone(inner_for(inner_margin));
                         }
                         if (use_inner && !sla.inner_condensation())
                             use_inner = false;
-                        describe_zone(!inner);
+                        describe_zone(outer);
                         resolve = true;
                     }
                 }
