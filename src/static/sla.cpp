@@ -422,13 +422,12 @@ void Sla::linear_solve(bool tight) {
                     cset.push_back(k);
     }
     // The set of a subset solve: cset and the nonzeros of the right-hand side.
-    std::vector<std::uint8_t> in_set;
+    std::vector<std::uint8_t> in_set(g.subset ? std::size_t(nf) : 0, 0);
+    for (const std::int64_t k : cset)
+        in_set[k] = 1;
     std::vector<std::int64_t> bset;
     auto subset_of = [&](const std::vector<double>& rhs) -> const std::vector<std::int64_t>& {
-        in_set.assign(std::size_t(nf), 0);
         bset = cset;
-        for (const std::int64_t k : cset)
-            in_set[k] = 1;
         for (std::int64_t k = 0; k < nf; ++k)
             if (rhs[k] != 0.0 && !in_set[k])
                 bset.push_back(k);
@@ -671,18 +670,26 @@ void Sla::finish_zone_solve() {
         check(); // the full state now; critical() compares the pairs outside at once
 }
 
-std::pair<std::size_t, double> Sla::outside_nearest(const StaticModel& m, const LinearState& st,
-                                                    const std::vector<Stress>& tensors,
-                                                    const std::vector<std::uint8_t>& zone) const {
-    std::pair<std::size_t, double> best{m.pairs(), 0.0};
+Sla::Outside Sla::judge_outside(const StaticModel& m, double fmax, const LinearState& st,
+                                const std::vector<Stress>& tensors,
+                                const std::vector<std::uint8_t>& zone) const {
+    std::size_t best = m.pairs();
+    double fbest = 0.0;
     for (std::size_t p = 0; p < m.pairs(); ++p) {
         if (zone[p] || !m.bonded(p) || (opt_.rule.interface_only && !interface_[p]))
             continue;
         const double f = m.failure_index(st, tensors, p, opt_.rule);
-        if (f > best.second)
-            best = {p, f};
+        if (f > fbest)
+            best = p, fbest = f;
     }
-    return best;
+    Outside out{m.pairs(), m.pairs()};
+    if (!(fmax > 0.0) || best == m.pairs())
+        return out;
+    if (fbest >= fmax * (1.0 - opt_.tie))
+        out.breaks = best;
+    else if (opt_.zone_warning > 0.0 && fbest >= opt_.zone_warning * fmax)
+        out.warn = best;
+    return out;
 }
 
 Sla::Checked Sla::run_checks(std::vector<Pending> batch, const std::vector<std::uint8_t>& zone,
@@ -720,15 +727,10 @@ Sla::Checked Sla::run_checks(std::vector<Pending> batch, const std::vector<std::
                 break;
             }
         if (bad == m.pairs() && batch[k].fmax > 0.0) {
-            // A bonded pair outside at or within the tie margin of the zone's largest failure
-            // index would break now (or together with the zone's critical pairs).
-            const auto [p, f] = outside_nearest(m, c.state, c.tensors, zone);
-            const double fmax = batch[k].fmax;
-            if (f > 0.0 && f >= fmax * (1.0 - opt_.tie))
-                bad = p;
-            else if (opt_.zone_warning > 0.0 && f >= opt_.zone_warning * fmax &&
-                     c.warn_pair >= m.pairs())
-                c.warn_pair = p;
+            const Outside o = judge_outside(m, batch[k].fmax, c.state, c.tensors, zone);
+            bad = o.breaks;
+            if (c.warn_pair >= m.pairs())
+                c.warn_pair = o.warn;
         }
         if (bad < m.pairs()) { // check_model_ is behind now: resynchronised by apply_checked
             c.violation = true;
@@ -959,14 +961,14 @@ double Sla::critical(std::vector<std::size_t>& pairs) {
     if (cond_) {
         if (pending_.empty()) { // checked at the solve: the state is the full one
             const ScopeTimer timer(times_.criteria);
-            const auto [p, f] = outside_nearest(model_, state_, tensors_, zone_pairs());
-            if (fmax > 0.0 && f > 0.0 && f >= fmax * (1.0 - opt_.tie)) {
+            const Outside o = judge_outside(model_, fmax, state_, tensors_, zone_pairs());
+            if (o.breaks < model_.pairs()) {
                 pairs.clear();
-                throw ZoneTooSmall(p, false,
+                throw ZoneTooSmall(o.breaks, false,
                                    "a pair outside the breaking zone is the next to break");
             }
-            if (fmax > 0.0 && opt_.zone_warning > 0.0 && f >= opt_.zone_warning * fmax)
-                warned_ = p;
+            if (o.warn < model_.pairs())
+                warned_ = o.warn;
         } else {
             pending_.back().fmax = fmax;
             if (beside_) {

@@ -210,11 +210,17 @@ private:
     /// After a zone solve: the solution on the zone's T, the zone's state, the driven-row
     /// reaction, the inner zone's check; the check outside the zone is queued (check()).
     void finish_zone_solve();
-    /// The bonded pair outside the zone with the largest failure index in the full state `st`
-    /// (with its element tensors), and that index; (pairs(), 0) if none.
-    std::pair<std::size_t, double> outside_nearest(const StaticModel& m, const LinearState& st,
-                                                   const std::vector<Stress>& tensors,
-                                                   const std::vector<std::uint8_t>& zone) const;
+    /// The bonded pairs outside the zone against the zone's largest failure index fmax in the
+    /// full state `st` (with its element tensors): `breaks`, the pair with the largest index if it
+    /// is at or within the tie margin of fmax (it would break now, or together with the zone's
+    /// critical pairs); else `warn`, that pair if its index is at least zone_warning · fmax.
+    /// pairs() where none.
+    struct Outside {
+        std::size_t breaks, warn;
+    };
+    Outside judge_outside(const StaticModel& m, double fmax, const LinearState& st,
+                          const std::vector<Stress>& tensors,
+                          const std::vector<std::uint8_t>& zone) const;
     /// Support reaction (unit load) of a state: the support elements' internal force component.
     double support_reaction(const StaticModel& m, const LinearState& st) const;
     /// force_ and support_ from the current state (full, or with a region exact on its core, for

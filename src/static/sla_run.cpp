@@ -52,6 +52,12 @@ double peak_rss() {
     return 0.0;
 }
 
+/// The body of the driven row (the punch).
+int driven_body(const Simulation& sim, const Experiment& ex) {
+    const Lattice& lat = sim.lattice();
+    return lat.body.at(std::size_t(lat.groups.at(ex.driven_group).at(0)));
+}
+
 /// The breaking zone of run.zone = "auto": every element of the driven body, and the elements
 /// within `margin` of the contact box.
 std::vector<std::uint8_t> breaking_zone(const Simulation& sim, const Experiment& ex,
@@ -59,11 +65,10 @@ std::vector<std::uint8_t> breaking_zone(const Simulation& sim, const Experiment&
     const Lattice& lat = sim.lattice();
     const std::size_t n = sim.el.n;
     std::vector<std::uint8_t> zone(n, 0);
-    const int driven_body = lat.body.at(std::size_t(lat.groups.at(ex.driven_group).at(0)));
+    const int driven = driven_body(sim, ex);
     const qs::ContactBox box(sim);
     for (std::size_t e = 0; e < n; ++e)
-        zone[e] =
-            lat.body[e] == driven_body || box.distance(sim.el.x_ref[e], sim.el.y_ref[e]) <= margin;
+        zone[e] = lat.body[e] == driven || box.distance(sim.el.x_ref[e], sim.el.y_ref[e]) <= margin;
     return zone;
 }
 
@@ -82,22 +87,22 @@ double grown_margin(const Simulation& sim, double margin, std::size_t pair, doub
 
 namespace qs {
 
-std::vector<std::uint8_t> inner_zone(const Simulation& sim, const qs::SideMargins& mg) {
-    const qs::ContactBox box(sim);
+std::vector<std::uint8_t> inner_zone(const Simulation& sim, const SideMargins& mg) {
+    const ContactBox box(sim);
     std::vector<std::uint8_t> zone(sim.el.n, 0);
     for (std::size_t e = 0; e < sim.el.n; ++e)
         zone[e] = mg.contains(box, sim.el.x_ref[e], sim.el.y_ref[e]);
     return zone;
 }
 
-qs::SideMargins grown_sides(const Simulation& sim, qs::SideMargins mg, std::size_t pair, double d,
-                            double factor) {
-    const qs::ContactBox box(sim);
-    qs::SideMargins out = mg;
+SideMargins grown_sides(const Simulation& sim, SideMargins mg, std::size_t pair, double d,
+                        double factor) {
+    const ContactBox box(sim);
+    SideMargins out = mg;
     for (const int e : {sim.pr.i[pair], sim.pr.j[pair]}) {
         double dx, dy;
         int sx, sy;
-        qs::SideMargins::beyond(box, sim.el.x_ref[e], sim.el.y_ref[e], dx, sx, dy, sy);
+        SideMargins::beyond(box, sim.el.x_ref[e], sim.el.y_ref[e], dx, sx, dy, sy);
         if (mg.contains(box, sim.el.x_ref[e], sim.el.y_ref[e]))
             continue;
         const double corner = dx > 0 && dy > 0 ? std::sqrt(2.0) : 1.0;
@@ -158,10 +163,10 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     // zone holds whole) lies farther than `edge` from the contact box.
     auto reaches_zone_edge = [&](const std::vector<std::uint8_t>& z, double edge) {
         const Lattice& lat = sim.lattice();
-        const int driven_body = lat.body.at(std::size_t(lat.groups.at(ex.driven_group).at(0)));
+        const int driven = driven_body(sim, ex);
         const qs::ContactBox box(sim);
         for (std::size_t e = 0; e < z.size(); ++e)
-            if (z[e] && lat.body[e] != driven_body &&
+            if (z[e] && lat.body[e] != driven &&
                 box.distance(sim.el.x_ref[e], sim.el.y_ref[e]) > edge)
                 return true;
         return false;
@@ -423,8 +428,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0)
                             .count(),
                         s1.solves, s1.solve_s, s1.subset_solves, s1.subset_s,
-                        s1.subset_solves ? s1.subset_work / double(s1.subset_solves) : 0.0,
-                        s1.factorizations, s1.factor_s, s1.update_s);
+                        s1.subset_mean_fraction(), s1.factorizations, s1.factor_s, s1.update_s);
                 }
                 if (cfg.run.stop_at_detachment &&
                     (sla.interface_open() ||
@@ -487,8 +491,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                            {"solves", st.solves},
                            {"subset", st.subset_s},
                            {"subset_solves", st.subset_solves},
-                           {"subset_mean_fraction",
-                            st.subset_solves ? st.subset_work / double(st.subset_solves) : 0.0},
+                           {"subset_mean_fraction", st.subset_mean_fraction()},
                            {"rank_one_updates", st.updates}};
     j["sla_seconds"] = {
         {"operator", sla.times().op},          {"operator_applications", sla.times().ops},

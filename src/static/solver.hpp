@@ -60,6 +60,9 @@ struct SolverStats {
     /// visited, as a fraction of a full solve's, summed (mean = subset_work / subset_solves).
     long subset_solves = 0;
     double subset_s = 0, subset_work = 0;
+    double subset_mean_fraction() const {
+        return subset_solves ? subset_work / double(subset_solves) : 0.0;
+    }
     double nnz_factor = 0; ///< nonzeros of L
     double peak_bytes = 0; ///< CHOLMOD's peak memory
     double flops = 0;      ///< factorisation flops
