@@ -62,6 +62,7 @@ struct FastPath::UpdateArgs {
     const std::uint16_t* cls;
     const PairConstants* table;
     double visc_scale, friction;
+    double w, S; ///< Model::w, Model::S (face terms)
     const int* indexed;
 };
 
@@ -91,17 +92,22 @@ struct FastPath::GatherArgs {
 };
 
 /// Double work arrays per slot (PairWork).
-constexpr int work_doubles = 6;
+constexpr int work_doubles = 7;
 /// Elements per block of the fused sweep (segments never cross a block boundary).
 constexpr int block_elements = 256;
 
-/// The work arrays of one block's pairs (FastPath::work_d_, work_i_).
+/// The work arrays of one block's pairs (FastPath::work_d_, work_i_). The kinematics writes
+/// Δr, Δl, the predictor's terms, r, n and the bonded flags; the mean-stress gather reads the
+/// predictor's terms; the pair update reads Δr, Δl, r, n and the flags of a pair and writes its
+/// face terms (ops::face_terms) in the place of the seven doubles (no later item reads them),
+/// which keeps the ring small; the tensors-and-forces gather reads the face terms.
 struct FastPath::PairWork {
-    /// σ_v, τ_v share the arrays of Δr, Δl: the pair update reads Δr, Δl of a pair and writes
-    /// its σ_v, τ_v in their place (no later item reads Δr, Δl), which keeps the ring small.
-    double *dr, *dl, *wx, *sv, *tv;
+    double *dr, *dl;
+    double *wx, *cw; ///< predictor: w·X and w when the face counts, both 0 when it does not
     double *rn, *nxn, *nyn; ///< the step's r, n (committed)
-    std::int64_t *counts, *bonded;
+    /// Face terms, in the arrays of dr, dl, wx, cw, rn, nxn, nyn (in this order).
+    double *fx, *fy, *txx, *tyy, *txy, *mi, *mj;
+    std::int64_t* bonded;
     /// a = λ_eff Δϑ of the elements of the block (block_elements entries, element e at
     /// e mod block_elements): written by the mean-stress gather, read by the pair update.
     double* a;
@@ -118,21 +124,16 @@ struct FastPath::WorkMap {
     PairWork at(int block) const {
         const long s = slot[block] >= 0 ? slot[block] : base + block % ring;
         double* x = d + s * work_doubles * P;
-        std::int64_t* y = i + s * 2 * P;
-        // dr, dl, wx, sv (= dr), tv (= dl), rn, nxn, nyn, counts, bonded, a
-        return {x,
-                x + P,
-                x + 2 * P,
-                x,
-                x + P,
-                x + 3 * P,
-                x + 4 * P,
-                x + 5 * P,
-                y,
-                y + P,
-                e + s * block_elements};
+        double* A[work_doubles];
+        for (int k = 0; k < work_doubles; ++k)
+            A[k] = x + k * P;
+        return {A[0], A[1], A[2], A[3], A[4], A[5], A[6], A[0], A[1], A[2], A[3], A[4], A[5], A[6],
+                i + s * P, e + s * block_elements};
     }
 };
+
+/// block_elements zeros: the face terms of an unused slot of an element run.
+alignas(64) constexpr double zeros[block_elements] = {};
 
 namespace {
 
@@ -258,10 +259,12 @@ inline void kinematics_pair(const KinArgs& k, long p, bool periodic, const PairW
         k.ny[p] = mo.ny;
     }
     const PairConstants& c = k.table[k.cls[p]];
-    w.wx[s] =
+    const bool counts = ops::predictor_counts(mo.dr, k.sigma[p], k.bonded[p] != 0, c.inv_c);
+    const double wx =
         ops::predictor_term(mo.dr, k.sigma[p], k.vol[i], k.vol[j], c.inv_c, c.cl_i, c.cl_j, k.w);
+    w.wx[s] = counts ? wx : 0.0;
+    w.cw[s] = counts ? k.w : 0.0;
     w.bonded[s] = k.bonded[p];
-    w.counts[s] = ops::predictor_counts(mo.dr, k.sigma[p], k.bonded[p] != 0, c.inv_c);
     if (k.dr_out) {
         k.dr_out[p] = mo.dr;
         k.dl_out[p] = mo.dl;
@@ -311,7 +314,7 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
         double* __restrict dr = wk.dr + s;
         double* __restrict dl = wk.dl + s;
         double* __restrict wx = wk.wx + s;
-        std::int64_t* __restrict counts = wk.counts + s;
+        double* __restrict cw = wk.cw + s;
         // The bonded flags as 64-bit integers, the width of the doubles: a vector loop that mixes
         // bytes with doubles is much slower (GCC then picks 16-byte vectors).
         for (int t = 0; t < nb; ++t)
@@ -341,8 +344,11 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
             r[t] = mo.r_new;
             nx[t] = mo.nx;
             ny[t] = mo.ny;
-            wx[t] = ops::predictor_term(mo.dr, sigma[t], vi[t], vj[t], c.inv_c, c.cl_i, c.cl_j, w);
-            counts[t] = ops::predictor_counts(mo.dr, sigma[t], bonded[t] != 0, c.inv_c);
+            const bool counts = ops::predictor_counts(mo.dr, sigma[t], bonded[t] != 0, c.inv_c);
+            const double x =
+                ops::predictor_term(mo.dr, sigma[t], vi[t], vj[t], c.inv_c, c.cl_i, c.cl_j, w);
+            wx[t] = counts ? x : 0.0;
+            cw[t] = counts ? w : 0.0;
             large |= mo.small ? 0 : 1;
         }
         if (large)
@@ -364,28 +370,52 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
     }
 }
 
-/// Pair stress update of a run; the viscosity is `eta_run` or, with PerPair, per pair.
+/// Pair stress update of a run, then the face terms; the viscosity is `eta_run` or, with
+/// PerPair, per pair; with Record, σ_v and τ_v go to u.sv_out, u.tv_out too.
 /// Pairs t0 .. t1 − 1 of the run; a of their i at ai[t − t0], of their j at aj[t].
-template <bool PerPair>
+template <bool PerPair, bool Record>
 MCAFRAC_INLINE void update_run(const UpdateArgs& u, const PairSegment& seg, const PairWork& wk,
                                const double* __restrict ai, const double* __restrict aj, int t0,
                                int t1) {
-    const double vs = u.visc_scale, mu = u.friction, eta_run = seg.eta;
+    const double vs = u.visc_scale, mu = u.friction, eta_run = seg.eta, w = u.w, S = u.S;
     const long p = seg.p0, s = seg.w;
-    // Δr, Δl in, σ_v, τ_v out, in place (one pointer each: wk.sv == wk.dr, wk.tv == wk.dl).
-    double* __restrict dr_sv = wk.dr + s;
-    double* __restrict dl_tv = wk.dl + s;
+    // Δr, Δl, r, n in, the face terms out, in place (one pointer per array: wk.fx == wk.dr, …).
+    double* __restrict dr_fx = wk.dr + s;
+    double* __restrict dl_fy = wk.dl + s;
+    double* __restrict txx = wk.txx + s;
+    double* __restrict tyy = wk.tyy + s;
+    double* __restrict r_txy = wk.rn + s;
+    double* __restrict nx_mi = wk.nxn + s;
+    double* __restrict ny_mj = wk.nyn + s;
     const double* __restrict eta = u.eta + p;
     const std::int64_t* __restrict bonded = wk.bonded + s;
     double* __restrict sigma = u.sigma + p;
     double* __restrict tau = u.tau + p;
     double* __restrict qi = u.qi + p;
+    double* __restrict sv_out = Record ? u.sv_out + p : nullptr;
+    double* __restrict tv_out = Record ? u.tv_out + p : nullptr;
     const PairConstants c = u.table[seg.cls];
 #pragma omp simd
-    for (int t = t0; t < t1; ++t)
-        ops::pair_stress_update(dr_sv[t], dl_tv[t], ai[t - t0], aj[t], c,
-                                PerPair ? eta[t] : eta_run, vs, mu, bonded[t] != 0, sigma[t],
-                                tau[t], dr_sv[t], dl_tv[t], qi[t]);
+    for (int t = t0; t < t1; ++t) {
+        const bool b = bonded[t] != 0;
+        double sv, tv;
+        ops::pair_stress_update(dr_fx[t], dl_fy[t], ai[t - t0], aj[t], c,
+                                PerPair ? eta[t] : eta_run, vs, mu, b, sigma[t], tau[t], sv, tv,
+                                qi[t]);
+        if constexpr (Record) {
+            sv_out[t] = sv;
+            tv_out[t] = tv;
+        }
+        const ops::FaceTerms f = ops::face_terms(b, sigma[t], tau[t], sv, tv, nx_mi[t], ny_mj[t],
+                                                 r_txy[t], qi[t], w, S);
+        dr_fx[t] = f.fx;
+        dl_fy[t] = f.fy;
+        txx[t] = f.xx;
+        tyy[t] = f.yy;
+        r_txy[t] = f.xy;
+        nx_mi[t] = f.mi;
+        ny_mj[t] = f.mj;
+    }
 }
 
 /// a of element e (the element work arrays of its block).
@@ -393,21 +423,31 @@ MCAFRAC_INLINE double element_a(const WorkMap& wm, int e) {
     return wm.at(e / block_elements).a[e % block_elements];
 }
 
-/// Pair stress update of a segment.
+/// Pair stress update and face terms of a segment.
 MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg, const WorkMap& wm) {
     const PairWork wk = wm.at(seg.block);
     if (seg.i0 < 0) {
         const double vs = u.visc_scale, mu = u.friction;
         for (long q = seg.p0; q < seg.p0 + seg.len; ++q) {
             const long p = u.indexed[q], s = seg.w + (q - seg.p0);
+            const bool b = wk.bonded[s] != 0;
+            double sv, tv;
             ops::pair_stress_update(wk.dr[s], wk.dl[s], element_a(wm, u.pi[p]),
                                     element_a(wm, u.pj[p]), u.table[u.cls[p]], u.eta[p], vs, mu,
-                                    wk.bonded[s] != 0, u.sigma[p], u.tau[p], wk.sv[s], wk.tv[s],
-                                    u.qi[p]);
+                                    b, u.sigma[p], u.tau[p], sv, tv, u.qi[p]);
             if (u.sv_out) {
-                u.sv_out[p] = wk.sv[s];
-                u.tv_out[p] = wk.tv[s];
+                u.sv_out[p] = sv;
+                u.tv_out[p] = tv;
             }
+            const ops::FaceTerms f = ops::face_terms(b, u.sigma[p], u.tau[p], sv, tv, wk.nxn[s],
+                                                     wk.nyn[s], wk.rn[s], u.qi[p], u.w, u.S);
+            wk.fx[s] = f.fx;
+            wk.fy[s] = f.fy;
+            wk.txx[s] = f.xx;
+            wk.tyy[s] = f.yy;
+            wk.txy[s] = f.xy;
+            wk.mi[s] = f.mi;
+            wk.mj[s] = f.mj;
         }
         return;
     }
@@ -417,16 +457,19 @@ MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg, con
     const double* aj = wk.a + (seg.j0 - seg.block * block_elements);
     const double* ai = wm.at(bi).a + (seg.i0 - bi * block_elements);
     const double* ai2 = c < seg.len ? wm.at(bi + 1).a : ai; // from pair c on
-    if (seg.eta_uniform) {
-        update_run<false>(u, seg, wk, ai, aj, 0, c);
-        update_run<false>(u, seg, wk, ai2, aj, c, seg.len);
+    // (no lambda here: it would not inherit the caller's target ISA)
+    if (u.sv_out && seg.eta_uniform) {
+        update_run<false, true>(u, seg, wk, ai, aj, 0, c);
+        update_run<false, true>(u, seg, wk, ai2, aj, c, seg.len);
+    } else if (u.sv_out) {
+        update_run<true, true>(u, seg, wk, ai, aj, 0, c);
+        update_run<true, true>(u, seg, wk, ai2, aj, c, seg.len);
+    } else if (seg.eta_uniform) {
+        update_run<false, false>(u, seg, wk, ai, aj, 0, c);
+        update_run<false, false>(u, seg, wk, ai2, aj, c, seg.len);
     } else {
-        update_run<true>(u, seg, wk, ai, aj, 0, c);
-        update_run<true>(u, seg, wk, ai2, aj, c, seg.len);
-    }
-    if (u.sv_out) {
-        std::memcpy(u.sv_out + seg.p0, wk.sv + seg.w, sizeof(double) * seg.len);
-        std::memcpy(u.tv_out + seg.p0, wk.tv + seg.w, sizeof(double) * seg.len);
+        update_run<true, false>(u, seg, wk, ai, aj, 0, c);
+        update_run<true, false>(u, seg, wk, ai2, aj, c, seg.len);
     }
 }
 
@@ -434,7 +477,6 @@ MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg, con
 /// segment's occupancy went to the store (always when g.occ is set).
 MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& seg,
                                      const WorkMap& wm) {
-    const double w = g.w;
     double occ_tmp[block_elements]; // the occupancy when not stored (a segment is in one block)
     if (seg.deg < 0) {
         bool partial = false;
@@ -445,10 +487,8 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
                 const std::uint32_t p = g.adj[k] >> 1;
                 const PairWork wk = wm.at(g.pj[p] / block_elements);
                 const int s = g.pair_local[p];
-                if (wk.counts[s]) {
-                    sum += wk.wx[s] * l.inv_two_g;
-                    o += w;
-                }
+                sum += wk.wx[s] * l.inv_two_g; // +0.0 when the face does not count
+                o += wk.cw[s];
             }
             double dvol;
             double& a = wm.at(static_cast<int>(e / block_elements)).a[e % block_elements];
@@ -493,27 +533,28 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
         double* __restrict dvol = g.dvol ? g.dvol + e0 : unused;
         double* __restrict a = wm.at(block).a + (e0 - block * block_elements);
         double* __restrict occ = g.occ ? g.occ + e0 : occ_tmp + t0;
+        // A face that does not count has w·X = 0 and w = 0 in the work arrays, and adds
+        // +0.0 (0·(1/2G) = +0.0), which changes no sum; so do unused slots, from zeros.
         const double* __restrict wx[6];
-        const std::int64_t* __restrict cnt[6];
-        bool use[6];
-        for (int s = 0; s < 6; ++s) {
-            // Unused slots read slot 0's pairs (valid memory) and add nothing.
-            const int k = s < seg.deg ? s : 0;
+        const double* __restrict cw[6];
+        for (int k = 0; k < 6; ++k) {
+            if (k >= seg.deg) {
+                wx[k] = cw[k] = zeros;
+                continue;
+            }
             const bool next = t0 >= seg.wcross[k];
             const PairWork wk = wm.at(block + seg.wblock[k] + (next ? 1 : 0));
             const int at = next ? seg.wlocal2[k] + (t0 - seg.wcross[k]) : seg.wlocal[k] + t0;
-            wx[s] = wk.wx + at;
-            cnt[s] = wk.counts + at;
-            use[s] = s < seg.deg;
+            wx[k] = wk.wx + at;
+            cw[k] = wk.cw + at;
         }
 #pragma omp simd
         for (int t = 0; t < t1 - t0; ++t) {
             double sum = 0.0, o = 0.0;
 #pragma GCC unroll 6
-            for (int s = 0; s < 6; ++s) {
-                const bool on = use[s] & (cnt[s][t] != 0);
-                sum += on ? wx[s][t] * l.inv_two_g : 0.0;
-                o += on ? w : 0.0;
+            for (int k = 0; k < 6; ++k) {
+                sum += wx[k][t] * l.inv_two_g;
+                o += cw[k][t];
             }
             ops::predictor_element(sum, o, l, vol[t], dvol[t], a[t]);
             occ[t] = o;
@@ -540,48 +581,42 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
     return partial != 0;
 }
 
-/// One slot of a run of the tensors-and-forces gather: adds the faces of pairs p .. p + nb − 1
-/// to the accumulators of elements 0 .. nb − 1 of the block; J: the elements are the pairs' j
-/// (force −F, written x + (−F), which is x − F exactly; lever arm q_j = r − q_i). An inactive
-/// face adds +0.0, which changes no sum.
-template <bool J>
-MCAFRAC_INLINE void face_slot(const GatherArgs& g, long p, const PairWork& wk, long s, int nb,
-                              double* __restrict axx, double* __restrict ayy,
-                              double* __restrict axy, double* __restrict afx,
-                              double* __restrict afy, double* __restrict atq) {
-    const double* __restrict sig = g.sigma + p;
-    const double* __restrict tau = g.tau + p;
-    const double* __restrict sv = wk.sv + s;
-    const double* __restrict tv = wk.tv + s;
-    const double* __restrict nx = wk.nxn + s;
-    const double* __restrict ny = wk.nyn + s;
-    const double* __restrict r = wk.rn + s;
-    const double* __restrict qi = g.qi + p;
-    const std::int64_t* __restrict bonded = wk.bonded + s;
-    const double w = g.w, S = g.S;
+/// One slot of a run of the tensors-and-forces gather: adds the face terms of pairs at
+/// s .. s + nb − 1 of the work arrays to the accumulators of elements 0 .. nb − 1 of the
+/// block (First: sets them, +0.0 + x = x exactly); J: the elements are the pairs' j (force
+/// −F: x − F = x + (−F) exactly; torque mj). An inactive face has zero terms, which change
+/// no sum (a sum that starts at +0.0 is never −0.0).
+template <bool J, bool First>
+MCAFRAC_INLINE void face_slot(const PairWork& wk, long s, int nb, double* __restrict axx,
+                              double* __restrict ayy, double* __restrict axy,
+                              double* __restrict afx, double* __restrict afy,
+                              double* __restrict atq) {
+    const double* __restrict txx = wk.txx + s;
+    const double* __restrict tyy = wk.tyy + s;
+    const double* __restrict txy = wk.txy + s;
+    const double* __restrict fx = wk.fx + s;
+    const double* __restrict fy = wk.fy + s;
+    const double* __restrict m = (J ? wk.mj : wk.mi) + s;
 #pragma omp simd
     for (int t = 0; t < nb; ++t) {
-        const double sg = sig[t], ta = tau[t], n_x = nx[t], n_y = ny[t];
-        const bool on = ops::face_active(bonded[t] != 0, sg);
-        const ops::FaceTensor ft = ops::face_tensor(sg, ta, n_x, n_y, w);
-        axx[t] += on ? ft.xx : 0.0;
-        ayy[t] += on ? ft.yy : 0.0;
-        axy[t] += on ? ft.xy : 0.0;
-        const ops::FaceForce f = ops::face_force(sg, sv[t], ta, tv[t], n_x, n_y, S);
-        const double lever = J ? r[t] - qi[t] : qi[t];
-        afx[t] += on ? (J ? -f.fx : f.fx) : 0.0;
-        afy[t] += on ? (J ? -f.fy : f.fy) : 0.0;
-        atq[t] += on ? lever * f.ft : 0.0;
+        axx[t] = (First ? 0.0 : axx[t]) + txx[t];
+        ayy[t] = (First ? 0.0 : ayy[t]) + tyy[t];
+        axy[t] = (First ? 0.0 : axy[t]) + txy[t];
+        afx[t] = J ? (First ? 0.0 : afx[t]) - fx[t] : (First ? 0.0 : afx[t]) + fx[t];
+        afy[t] = J ? (First ? 0.0 : afy[t]) - fy[t] : (First ? 0.0 : afy[t]) + fy[t];
+        atq[t] = (First ? 0.0 : atq[t]) + m[t];
     }
 }
 
-/// Element tensors and forces of a segment; returns whether an element reached the von Mises
-/// bound (or is not finite).
+/// Element tensors and forces of a segment, from the face terms of the pair update; returns
+/// whether an element reached the von Mises bound (or is not finite).
 MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegment& seg,
                                         const WorkMap& wm) {
-    const double w = g.w, S = g.S, q_safe = g.q_safe;
+    const double q_safe = g.q_safe;
     const bool bound = g.bound;
     long hot = 0;
+    // An inactive face has zero terms and adds +0.0 or subtracts +0.0, which changes no sum (a
+    // sum that starts at +0.0 is never −0.0); element j subtracts the force, x − F = x + (−F).
     if (seg.deg < 0) {
         for (long e = seg.e0; e < seg.e0 + seg.len; ++e) {
             double xx = 0.0, yy = 0.0, xy = 0.0, sx = 0.0, sy = 0.0, sm = 0.0;
@@ -589,23 +624,17 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
                 const std::uint32_t code = g.adj[k], p = code >> 1;
                 const PairWork wk = wm.at(g.pj[p] / block_elements);
                 const int s = g.pair_local[p];
-                if (!ops::face_active(wk.bonded[s] != 0, g.sigma[p]))
-                    continue;
-                const double n_x = wk.nxn[s], n_y = wk.nyn[s];
-                const ops::FaceTensor t = ops::face_tensor(g.sigma[p], g.tau[p], n_x, n_y, w);
-                xx += t.xx;
-                yy += t.yy;
-                xy += t.xy;
-                const ops::FaceForce f =
-                    ops::face_force(g.sigma[p], wk.sv[s], g.tau[p], wk.tv[s], n_x, n_y, S);
-                if (code & 1u) { // e is j: −F, lever arm q_j = r − q_i
-                    sx -= f.fx;
-                    sy -= f.fy;
-                    sm += (wk.rn[s] - g.qi[p]) * f.ft;
+                xx += wk.txx[s];
+                yy += wk.tyy[s];
+                xy += wk.txy[s];
+                if (code & 1u) { // e is j
+                    sx -= wk.fx[s];
+                    sy -= wk.fy[s];
+                    sm += wk.mj[s];
                 } else {
-                    sx += f.fx;
-                    sy += f.fy;
-                    sm += g.qi[p] * f.ft;
+                    sx += wk.fx[s];
+                    sy += wk.fy[s];
+                    sm += wk.mi[s];
                 }
             }
             const double zz = g.law[g.material[e]].zz_factor * (xx + yy);
@@ -639,24 +668,26 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
     double axx[B], ayy[B], axy[B], afx[B], afy[B], atq[B];
     for (int b = 0; b < seg.len; b += B) {
         const int nb = std::min(B, seg.len - b);
-        for (int t = 0; t < nb; ++t)
-            axx[t] = ayy[t] = axy[t] = afx[t] = afy[t] = atq[t] = 0.0;
         for (int k = 0; k < seg.deg; ++k) {
             const int c = std::clamp(seg.wcross[k] - b, 0, nb);
             for (int part = 0; part < 2; ++part) {
                 const int t0 = part ? c : 0, t1 = part ? nb : c;
                 if (t0 >= t1)
                     continue;
-                const long p = seg.base[k] + b + t0;
                 const long s =
                     part ? seg.wlocal2[k] + (b + t0 - seg.wcross[k]) : seg.wlocal[k] + b + t0;
                 const PairWork& pw = part ? wk2[k] : wk[k];
+                const bool first = k == 0; // the first slot sets the accumulators
                 if ((seg.side >> k) & 1u)
-                    face_slot<true>(g, p, pw, s, t1 - t0, axx + t0, ayy + t0, axy + t0, afx + t0,
-                                    afy + t0, atq + t0);
+                    first ? face_slot<true, true>(pw, s, t1 - t0, axx + t0, ayy + t0, axy + t0,
+                                                  afx + t0, afy + t0, atq + t0)
+                          : face_slot<true, false>(pw, s, t1 - t0, axx + t0, ayy + t0, axy + t0,
+                                                   afx + t0, afy + t0, atq + t0);
                 else
-                    face_slot<false>(g, p, pw, s, t1 - t0, axx + t0, ayy + t0, axy + t0, afx + t0,
-                                     afy + t0, atq + t0);
+                    first ? face_slot<false, true>(pw, s, t1 - t0, axx + t0, ayy + t0, axy + t0,
+                                                   afx + t0, afy + t0, atq + t0)
+                          : face_slot<false, false>(pw, s, t1 - t0, axx + t0, ayy + t0, axy + t0,
+                                                    afx + t0, afy + t0, atq + t0);
             }
         }
         const long e0 = seg.e0 + b;
@@ -1140,6 +1171,7 @@ FastPath::UpdateArgs FastPath::update_args(const Model& model, double dt, const 
     u.tv_out = record ? pr.tau_v.data() : nullptr;
     u.cls = pair_class_.data(), u.table = class_constants_.data();
     u.visc_scale = 1.0 / (dt * model.d), u.friction = model.friction;
+    u.w = model.w, u.S = model.S;
     u.indexed = indexed_pairs_.data();
     return u;
 }
@@ -1230,7 +1262,7 @@ void FastPath::prepare_work(bool fused) {
     slots += fused ? team * ring_ : 0;
     const std::size_t P = static_cast<std::size_t>(work_p_);
     work_d_.resize(static_cast<std::size_t>(slots) * work_doubles * P);
-    work_i_.resize(static_cast<std::size_t>(slots) * 2 * P);
+    work_i_.resize(static_cast<std::size_t>(slots) * P);
     work_e_.resize(static_cast<std::size_t>(slots) * block_elements);
 }
 

@@ -88,7 +88,7 @@ inline PairMotion pair_motion(double dx, double dy, double r, double nx0, double
 /// Mean-stress predictor, one face (docs/model.md §5.3): the face counts unless it is unbonded
 /// and predicted open, σ* + Δσ⁰ ≥ 0 with Δσ⁰ = Δr/(c_i + c_j).
 inline bool predictor_counts(double dr, double sigma, bool bonded, double inv_c) {
-    return bonded || !(sigma + predictor_stress(dr, inv_c) >= 0.0);
+    return bonded | !(sigma + predictor_stress(dr, inv_c) >= 0.0); // no short-circuit: vector loops
 }
 /// Its term wx = w·X with X = σ − m_old + Δσ⁰, m_old = (c_i λ_i ϑ_i + c_j λ_j ϑ_j)/(c_i + c_j).
 /// Element k adds wx·(1/(2G_k)) to its Θ and w to its occupancy for every face that counts.
@@ -168,6 +168,24 @@ inline FaceForce face_force(double sigma, double sigma_v, double tau, double tau
     const double fn = S * (sigma + sigma_v);
     const double ft = S * (tau + tau_v);
     return {fn * nx - ft * ny, fn * ny + ft * nx, ft};
+}
+
+/// One face's terms in the sums of its two elements, zero when the face transmits no traction
+/// (face_active): the tensor term (xx, yy, xy) of face_tensor, the force on i (fx, fy) of
+/// face_force (j adds −fx, −fy) and the torques mi = q_i ft on i and mj = (r − q_i) ft on j.
+/// q_i and the stresses are those after the step's update, r and n the step's geometry.
+struct FaceTerms {
+    double xx = 0, yy = 0, xy = 0, fx = 0, fy = 0, mi = 0, mj = 0;
+};
+// Always inlined: the fast path calls it in vector loops.
+[[gnu::always_inline]] inline FaceTerms face_terms(bool bonded, double sigma, double tau, double sigma_v, double tau_v,
+                            double nx, double ny, double r, double qi, double w, double S) {
+    const bool on = face_active(bonded, sigma);
+    const FaceTensor t = face_tensor(sigma, tau, nx, ny, w);
+    const FaceForce f = face_force(sigma, sigma_v, tau, tau_v, nx, ny, S);
+    return {on ? t.xx : 0.0,         on ? t.yy : 0.0, on ? t.xy : 0.0,
+            on ? f.fx : 0.0,         on ? f.fy : 0.0, on ? qi * f.ft : 0.0,
+            on ? (r - qi) * f.ft : 0.0};
 }
 
 /// q = σ_eq² of a 3D-completed tensor, ½[(xx−yy)² + (yy−zz)² + (zz−xx)² + 6xy²], the radicand
