@@ -103,7 +103,7 @@ constexpr int block_elements = 256;
 /// which keeps the ring small; the tensors-and-forces gather reads the face terms.
 struct FastPath::PairWork {
     double *dr, *dl;
-    double *wx, *cw; ///< predictor: w·X and w when the face counts, both 0 when it does not
+    double *wx, *cw;        ///< predictor: w·X and w when the face counts, both 0 when it does not
     double *rn, *nxn, *nyn; ///< the step's r, n (committed)
     /// Face terms, in the arrays of dr, dl, wx, cw, rn, nxn, nyn (in this order).
     double *fx, *fy, *txx, *tyy, *txy, *mi, *mj;
@@ -127,8 +127,8 @@ struct FastPath::WorkMap {
         double* A[work_doubles];
         for (int k = 0; k < work_doubles; ++k)
             A[k] = x + k * P;
-        return {A[0], A[1], A[2], A[3], A[4], A[5], A[6], A[0], A[1], A[2], A[3], A[4], A[5], A[6],
-                i + s * P, e + s * block_elements};
+        return {A[0], A[1], A[2], A[3], A[4], A[5], A[6],      A[0],
+                A[1], A[2], A[3], A[4], A[5], A[6], i + s * P, e + s * block_elements};
     }
 };
 
@@ -406,8 +406,8 @@ MCAFRAC_INLINE void update_run(const UpdateArgs& u, const PairSegment& seg, cons
             sv_out[t] = sv;
             tv_out[t] = tv;
         }
-        const ops::FaceTerms f = ops::face_terms(b, sigma[t], tau[t], sv, tv, nx_mi[t], ny_mj[t],
-                                                 r_txy[t], qi[t], w, S);
+        const ops::FaceTerms f =
+            ops::face_terms(b, sigma[t], tau[t], sv, tv, nx_mi[t], ny_mj[t], r_txy[t], qi[t], w, S);
         dr_fx[t] = f.fx;
         dl_fy[t] = f.fy;
         txx[t] = f.xx;
@@ -433,8 +433,8 @@ MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg, con
             const bool b = wk.bonded[s] != 0;
             double sv, tv;
             ops::pair_stress_update(wk.dr[s], wk.dl[s], element_a(wm, u.pi[p]),
-                                    element_a(wm, u.pj[p]), u.table[u.cls[p]], u.eta[p], vs, mu,
-                                    b, u.sigma[p], u.tau[p], sv, tv, u.qi[p]);
+                                    element_a(wm, u.pj[p]), u.table[u.cls[p]], u.eta[p], vs, mu, b,
+                                    u.sigma[p], u.tau[p], sv, tv, u.qi[p]);
             if (u.sv_out) {
                 u.sv_out[p] = sv;
                 u.tv_out[p] = tv;

@@ -178,14 +178,15 @@ struct FaceTerms {
     double xx = 0, yy = 0, xy = 0, fx = 0, fy = 0, mi = 0, mj = 0;
 };
 // Always inlined: the fast path calls it in vector loops.
-[[gnu::always_inline]] inline FaceTerms face_terms(bool bonded, double sigma, double tau, double sigma_v, double tau_v,
-                            double nx, double ny, double r, double qi, double w, double S) {
+[[gnu::always_inline]] inline FaceTerms face_terms(bool bonded, double sigma, double tau,
+                                                   double sigma_v, double tau_v, double nx,
+                                                   double ny, double r, double qi, double w,
+                                                   double S) {
     const bool on = face_active(bonded, sigma);
     const FaceTensor t = face_tensor(sigma, tau, nx, ny, w);
     const FaceForce f = face_force(sigma, sigma_v, tau, tau_v, nx, ny, S);
-    return {on ? t.xx : 0.0,         on ? t.yy : 0.0, on ? t.xy : 0.0,
-            on ? f.fx : 0.0,         on ? f.fy : 0.0, on ? qi * f.ft : 0.0,
-            on ? (r - qi) * f.ft : 0.0};
+    return {on ? t.xx : 0.0, on ? t.yy : 0.0,      on ? t.xy : 0.0,           on ? f.fx : 0.0,
+            on ? f.fy : 0.0, on ? qi * f.ft : 0.0, on ? (r - qi) * f.ft : 0.0};
 }
 
 /// q = σ_eq² of a 3D-completed tensor, ½[(xx−yy)² + (yy−zz)² + (zz−xx)² + 6xy²], the radicand
