@@ -119,10 +119,11 @@ struct FastPath::WorkMap {
     std::int64_t* i;
     double* e;       ///< the element work arrays (block_elements per slot)
     long P;          ///< entries per array and slot
-    const int* slot; ///< block_slot_
+    const int* slot; ///< block_slot_: own slot ≥ 0, or −1 − (block mod ring)
     int ring, base;  ///< ring slots per thread, this thread's first ring slot
     PairWork at(int block) const {
-        const long s = slot[block] >= 0 ? slot[block] : base + block % ring;
+        const int own = slot[block]; // −1 − (block mod ring) for the blocks of the ring
+        const long s = own >= 0 ? own : base - 1 - own;
         double* x = d + s * work_doubles * P;
         double* A[work_doubles];
         for (int k = 0; k < work_doubles; ++k)
@@ -1257,6 +1258,10 @@ void FastPath::prepare_work(bool fused) {
                     block_slot_[b] = slots++;
         }
         ring_ = std::max(1, std::min(2 * L + 1, blocks_));
+        // The ring's blocks: −1 − (block mod ring), so that WorkMap::at needs no division.
+        for (int b = 0; b < blocks_; ++b)
+            if (block_slot_[b] < 0)
+                block_slot_[b] = -1 - b % ring_;
     }
     ring_base_ = slots;
     slots += fused ? team * ring_ : 0;

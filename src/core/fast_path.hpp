@@ -242,9 +242,9 @@ private:
         work_d_; ///< per slot: Δr (then σ_v), Δl (then τ_v), w·X, r, n (work_p_ each)
     std::vector<std::int64_t> work_i_; ///< per slot: counts, bonded (work_p_ each)
     std::vector<double> work_e_;       ///< per slot: a of the block's elements
-    std::vector<int> block_slot_;      ///< own slot of a block, or −1: the thread's ring
-    int ring_ = 1, ring_base_ = 0;     ///< ring slots per thread; first ring slot
-    int work_key_[3] = {-1, -1, -1};   ///< layout made for (fused, threads, regions)
+    std::vector<int> block_slot_;  ///< own slot of a block, or −1 − (block mod ring_): the ring
+    int ring_ = 1, ring_base_ = 0; ///< ring slots per thread; first ring slot
+    int work_key_[3] = {-1, -1, -1}; ///< layout made for (fused, threads, regions)
     bool record_work_ = true;
     // Element fields not stored by the last sweep (set_store_fields(false)).
     bool store_fields_ = true;
