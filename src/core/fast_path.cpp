@@ -372,9 +372,10 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
 }
 
 /// Pair stress update of a run, then the face terms; the viscosity is `eta_run` or, with
-/// PerPair, per pair; with Record, σ_v and τ_v go to u.sv_out, u.tv_out too.
+/// PerPair, per pair; with Record, σ_v and τ_v go to u.sv_out, u.tv_out too; AllBonded: every
+/// pair of the run is bonded (the usual case), which leaves out the contact law's selects.
 /// Pairs t0 .. t1 − 1 of the run; a of their i at ai[t − t0], of their j at aj[t].
-template <bool PerPair, bool Record>
+template <bool PerPair, bool Record, bool AllBonded>
 MCAFRAC_INLINE void update_run(const UpdateArgs& u, const PairSegment& seg, const PairWork& wk,
                                const double* __restrict ai, const double* __restrict aj, int t0,
                                int t1) {
@@ -398,7 +399,7 @@ MCAFRAC_INLINE void update_run(const UpdateArgs& u, const PairSegment& seg, cons
     const PairConstants c = u.table[seg.cls];
 #pragma omp simd
     for (int t = t0; t < t1; ++t) {
-        const bool b = bonded[t] != 0;
+        const bool b = AllBonded || bonded[t] != 0;
         double sv, tv;
         ops::pair_stress_update(dr_fx[t], dl_fy[t], ai[t - t0], aj[t], c,
                                 PerPair ? eta[t] : eta_run, vs, mu, b, sigma[t], tau[t], sv, tv,
@@ -416,6 +417,21 @@ MCAFRAC_INLINE void update_run(const UpdateArgs& u, const PairSegment& seg, cons
         r_txy[t] = f.xy;
         nx_mi[t] = f.mi;
         ny_mj[t] = f.mj;
+    }
+}
+
+/// A run's update in its two parts: pairs 0 .. c − 1 (a of their i at ai) and c .. len − 1
+/// (at ai2, the next element block); no lambda here: it would not inherit the caller's ISA.
+template <bool PerPair, bool Record>
+MCAFRAC_INLINE void update_parts(const UpdateArgs& u, const PairSegment& seg, const PairWork& wk,
+                                 const double* ai, const double* ai2, const double* aj, int c,
+                                 bool all_bonded) {
+    if (all_bonded) {
+        update_run<PerPair, Record, true>(u, seg, wk, ai, aj, 0, c);
+        update_run<PerPair, Record, true>(u, seg, wk, ai2, aj, c, seg.len);
+    } else {
+        update_run<PerPair, Record, false>(u, seg, wk, ai, aj, 0, c);
+        update_run<PerPair, Record, false>(u, seg, wk, ai2, aj, c, seg.len);
     }
 }
 
@@ -458,20 +474,20 @@ MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg, con
     const double* aj = wk.a + (seg.j0 - seg.block * block_elements);
     const double* ai = wm.at(bi).a + (seg.i0 - bi * block_elements);
     const double* ai2 = c < seg.len ? wm.at(bi + 1).a : ai; // from pair c on
-    // (no lambda here: it would not inherit the caller's target ISA)
-    if (u.sv_out && seg.eta_uniform) {
-        update_run<false, true>(u, seg, wk, ai, aj, 0, c);
-        update_run<false, true>(u, seg, wk, ai2, aj, c, seg.len);
-    } else if (u.sv_out) {
-        update_run<true, true>(u, seg, wk, ai, aj, 0, c);
-        update_run<true, true>(u, seg, wk, ai2, aj, c, seg.len);
-    } else if (seg.eta_uniform) {
-        update_run<false, false>(u, seg, wk, ai, aj, 0, c);
-        update_run<false, false>(u, seg, wk, ai2, aj, c, seg.len);
-    } else {
-        update_run<true, false>(u, seg, wk, ai, aj, 0, c);
-        update_run<true, false>(u, seg, wk, ai2, aj, c, seg.len);
-    }
+    // The run's pairs all bonded (the usual case: few pairs break)?
+    const std::int64_t* __restrict flags = wk.bonded + seg.w;
+    long unbonded = 0;
+#pragma omp simd reduction(| : unbonded)
+    for (int t = 0; t < seg.len; ++t)
+        unbonded |= flags[t] == 0 ? 1 : 0;
+    if (u.sv_out && seg.eta_uniform)
+        update_parts<false, true>(u, seg, wk, ai, ai2, aj, c, unbonded == 0);
+    else if (u.sv_out)
+        update_parts<true, true>(u, seg, wk, ai, ai2, aj, c, unbonded == 0);
+    else if (seg.eta_uniform)
+        update_parts<false, false>(u, seg, wk, ai, ai2, aj, c, unbonded == 0);
+    else
+        update_parts<true, false>(u, seg, wk, ai, ai2, aj, c, unbonded == 0);
 }
 
 /// Predictor gather of a segment: ϑ, Δϑ, a, occupancy; θ_old = θ. Returns whether the

@@ -15,14 +15,16 @@
 //  - per-pair constants come from a small table indexed by the pair's material class, masses and
 //    inertias are stored as reciprocals, so the loops multiply instead of dividing;
 //  - the kinematics loop also commits r, n and computes the predictor's face terms, the
-//    predictor gather also sets θ_old = θ, and one gather computes the element tensors and the
+//    predictor gather also sets θ_old = θ, the pair update also computes each face's terms of
+//    the element tensors, forces and torques once (ops::face_terms; they are the same for both
+//    elements up to the force's sign), and one gather adds them into the element tensors and
 //    forces: pairs are visited by 2 pair loops and 2 element gathers per step instead of 6 loops,
 //    and sweep() runs these four in one pass over blocks of elements, each block's phases lagged
 //    behind the kinematics just enough for their inputs to be final, so that the data of a step
 //    is read from memory about once (the default; Simulation::set_fused);
 //  - the pairs' per-step work values (Δr, Δl, predictor terms, bonded flags, the step's r, n,
-//    σ_v, τ_v) and the elements' a are not kept in the stores: the sweep holds them in a small
-//    ring of block-sized work arrays per thread, reused as it goes, so that they are never
+//    the face terms) and the elements' a are not kept in the stores: the sweep holds them in a
+//    small ring of block-sized work arrays per thread, reused as it goes, so that they are never
 //    written to memory (σ_v and τ_v are copied to the stores, with Δr, Δl, Δϑ and a, only when
 //    set_record_work is on, the default);
 //  - with set_store_fields(false), σ̄, the occupancy and the committed r, n are not written to
@@ -230,17 +232,18 @@ private:
     std::vector<std::uint16_t> pair_class_;      ///< material_i · M + material_j
     std::vector<PairConstants> class_constants_; ///< M² entries
     std::vector<double> inv_mass_, inv_inertia_;
-    // The step's work values of the pairs (Δr, Δl, the predictor's w·X and flag, bonded as a
-    // 64-bit integer, σ_v, τ_v), by block: a block's pairs use one *slot* of work_p_ entries per
-    // array, at their offset PairSegment::w. The fused sweep keeps a ring of ring_ slots per
-    // thread, reused every ring_ blocks (the values of a block are dead 2L + 1 blocks later), so
-    // they stay in the caches; the blocks whose values cross a region boundary of the threaded
-    // sweep, and every block phase by phase, have a slot of their own (block_slot_ ≥ 0).
+    // The step's work values of the pairs (Δr, Δl, the predictor's w·X and w, r, n, bonded as a
+    // 64-bit integer, then the face terms in their place), by block: a block's pairs use one *slot*
+    // of work_p_ entries per array, at their offset PairSegment::w. The fused sweep keeps a ring of
+    // ring_ slots per thread, reused every ring_ blocks (the values of a block are dead 2L + 1
+    // blocks later), so they stay in the caches; the blocks whose values cross a region boundary of
+    // the threaded sweep, and every block phase by phase, have a slot of their own (block_slot_ ≥
+    // 0).
     std::vector<int> pair_local_; ///< each pair's offset in its block's work arrays
     int work_p_ = 0;
     std::vector<double>
-        work_d_; ///< per slot: Δr (then σ_v), Δl (then τ_v), w·X, r, n (work_p_ each)
-    std::vector<std::int64_t> work_i_; ///< per slot: counts, bonded (work_p_ each)
+        work_d_; ///< per slot: Δr, Δl, w·X, w, r, nx, ny, then the 7 face terms (work_p_ each)
+    std::vector<std::int64_t> work_i_; ///< per slot: bonded (work_p_)
     std::vector<double> work_e_;       ///< per slot: a of the block's elements
     std::vector<int> block_slot_;  ///< own slot of a block, or −1 − (block mod ring_): the ring
     int ring_ = 1, ring_base_ = 0; ///< ring slots per thread; first ring slot
