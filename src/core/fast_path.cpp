@@ -67,13 +67,15 @@ struct FastPath::UpdateArgs {
 };
 
 struct FastPath::GatherArgs {
-    const int* begin;
-    const std::uint32_t* adj;
-    const int* material;
     const LawConstants* law;
     double w, S;
     // indexed segments: a pair's work values are in the block of pj[p], at pair_local[p]
     const int *pj, *pair_local;
+    /// Indexed element segments: element seg.ix + t has faces ix_face[ix_begin[x] ..
+    /// ix_begin[x + 1]) and material ix_law[x] (FastPath::ix_begin_ …).
+    const int* ix_begin;
+    const FastPath::IndexedFace* ix_face;
+    const int* ix_law;
     // mean_stress
     const double* th;
     double *th_old, *vol, *dvol, *a, *occ; ///< dvol, a: el.dvol, el.a, or null (not recorded)
@@ -174,6 +176,7 @@ using UpdateArgs = FastPath::UpdateArgs;
 using GatherArgs = FastPath::GatherArgs;
 using PairWork = FastPath::PairWork;
 using WorkMap = FastPath::WorkMap;
+using IndexedFace = FastPath::IndexedFace;
 
 // ---- Kernel bodies ----
 
@@ -497,13 +500,13 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
     double occ_tmp[block_elements]; // the occupancy when not stored (a segment is in one block)
     if (seg.deg < 0) {
         bool partial = false;
-        for (long e = seg.e0; e < seg.e0 + seg.len; ++e) {
-            const LawConstants& l = g.law[g.material[e]];
+        for (long e = seg.e0, x = seg.ix; e < seg.e0 + seg.len; ++e, ++x) {
+            const LawConstants& l = g.law[g.ix_law[x]];
             double sum = 0.0, o = 0.0;
-            for (int k = g.begin[e]; k < g.begin[e + 1]; ++k) {
-                const std::uint32_t p = g.adj[k] >> 1;
-                const PairWork wk = wm.at(g.pj[p] / block_elements);
-                const int s = g.pair_local[p];
+            for (int k = g.ix_begin[x]; k < g.ix_begin[x + 1]; ++k) {
+                const IndexedFace f = g.ix_face[k];
+                const PairWork wk = wm.at(f.block);
+                const int s = f.local_side >> 1;
                 sum += wk.wx[s] * l.inv_two_g; // +0.0 when the face does not count
                 o += wk.cw[s];
             }
@@ -517,7 +520,7 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
             if (g.occ) {
                 g.occ[e] = o;
             } else {
-                const int deg = g.begin[e + 1] - g.begin[e];
+                const int deg = g.ix_begin[x + 1] - g.ix_begin[x];
                 partial = partial || deg > 6 || o != g.occ_full[deg];
                 occ_tmp[e - seg.e0] = o;
             }
@@ -625,6 +628,97 @@ MCAFRAC_INLINE void face_slot(const PairWork& wk, long s, int nb, double* __rest
     }
 }
 
+/// Tensors and forces of elements 0 .. n − 1 of a degree-6 run sub-range, in registers: slot k's
+/// face terms are at f_k + t + c·P (c = 0 … 4: fx, fy, txx, tyy, txy; PairWork) and its torque at
+/// f_k + t + m_k; sign_k = −1 when the elements are the pairs' j (x + (−1·F) = x − F exactly).
+/// The sums are those of face_slot, slot by slot. Returns the von Mises flags (hot).
+template <bool StoreSigma>
+MCAFRAC_INLINE long gather6(const GatherArgs& g, const double* const* f, const long* m,
+                            const double* sign, long P, int n, long e0, double zz_factor) {
+    const double* __restrict f0 = f[0];
+    const long m0 = m[0];
+    const double s0 = sign[0];
+    const double* __restrict f1 = f[1];
+    const long m1 = m[1];
+    const double s1 = sign[1];
+    const double* __restrict f2 = f[2];
+    const long m2 = m[2];
+    const double s2 = sign[2];
+    const double* __restrict f3 = f[3];
+    const long m3 = m[3];
+    const double s3 = sign[3];
+    const double* __restrict f4 = f[4];
+    const long m4 = m[4];
+    const double s4 = sign[4];
+    const double* __restrict f5 = f[5];
+    const long m5 = m[5];
+    const double s5 = sign[5];
+    const long P2 = 2 * P, P3 = 3 * P, P4 = 4 * P;
+    double* __restrict fx = g.fx + e0;
+    double* __restrict fy = g.fy + e0;
+    double* __restrict tq = g.tq + e0;
+    double* __restrict sxx = StoreSigma ? g.sxx + e0 : nullptr;
+    double* __restrict syy = StoreSigma ? g.syy + e0 : nullptr;
+    double* __restrict sxy = StoreSigma ? g.sxy + e0 : nullptr;
+    double* __restrict szz = StoreSigma ? g.szz + e0 : nullptr;
+    const bool bound = g.bound;
+    const double q_safe = g.q_safe;
+    long hot = 0;
+#pragma omp simd reduction(| : hot)
+    for (int t = 0; t < n; ++t) {
+        double xx = 0.0, yy = 0.0, xy = 0.0, sx = 0.0, sy = 0.0, sm = 0.0;
+        sx += s0 * f0[t];
+        sy += s0 * f0[t + P];
+        xx += f0[t + P2];
+        yy += f0[t + P3];
+        xy += f0[t + P4];
+        sm += f0[t + m0];
+        sx += s1 * f1[t];
+        sy += s1 * f1[t + P];
+        xx += f1[t + P2];
+        yy += f1[t + P3];
+        xy += f1[t + P4];
+        sm += f1[t + m1];
+        sx += s2 * f2[t];
+        sy += s2 * f2[t + P];
+        xx += f2[t + P2];
+        yy += f2[t + P3];
+        xy += f2[t + P4];
+        sm += f2[t + m2];
+        sx += s3 * f3[t];
+        sy += s3 * f3[t + P];
+        xx += f3[t + P2];
+        yy += f3[t + P3];
+        xy += f3[t + P4];
+        sm += f3[t + m3];
+        sx += s4 * f4[t];
+        sy += s4 * f4[t + P];
+        xx += f4[t + P2];
+        yy += f4[t + P3];
+        xy += f4[t + P4];
+        sm += f4[t + m4];
+        sx += s5 * f5[t];
+        sy += s5 * f5[t + P];
+        xx += f5[t + P2];
+        yy += f5[t + P3];
+        xy += f5[t + P4];
+        sm += f5[t + m5];
+        const double zz = zz_factor * (xx + yy);
+        fx[t] = sx;
+        fy[t] = sy;
+        tq[t] = sm;
+        if constexpr (StoreSigma) {
+            sxx[t] = xx;
+            syy[t] = yy;
+            sxy[t] = xy;
+            szz[t] = zz;
+        }
+        // NaN counts as hot; no branch (a conditional reduction does not vectorize)
+        hot |= bound & !(ops::von_mises_sq(xx, yy, xy, zz) < q_safe) ? 1 : 0;
+    }
+    return hot;
+}
+
 /// Element tensors and forces of a segment, from the face terms of the pair update; returns
 /// whether an element reached the von Mises bound (or is not finite).
 MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegment& seg,
@@ -635,16 +729,16 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
     // An inactive face has zero terms and adds +0.0 or subtracts +0.0, which changes no sum (a
     // sum that starts at +0.0 is never −0.0); element j subtracts the force, x − F = x + (−F).
     if (seg.deg < 0) {
-        for (long e = seg.e0; e < seg.e0 + seg.len; ++e) {
+        for (long e = seg.e0, x = seg.ix; e < seg.e0 + seg.len; ++e, ++x) {
             double xx = 0.0, yy = 0.0, xy = 0.0, sx = 0.0, sy = 0.0, sm = 0.0;
-            for (int k = g.begin[e]; k < g.begin[e + 1]; ++k) {
-                const std::uint32_t code = g.adj[k], p = code >> 1;
-                const PairWork wk = wm.at(g.pj[p] / block_elements);
-                const int s = g.pair_local[p];
+            for (int k = g.ix_begin[x]; k < g.ix_begin[x + 1]; ++k) {
+                const IndexedFace f = g.ix_face[k];
+                const PairWork wk = wm.at(f.block);
+                const int s = f.local_side >> 1;
                 xx += wk.txx[s];
                 yy += wk.tyy[s];
                 xy += wk.txy[s];
-                if (code & 1u) { // e is j
+                if (f.local_side & 1) { // e is j
                     sx -= wk.fx[s];
                     sy -= wk.fy[s];
                     sm += wk.mj[s];
@@ -654,7 +748,7 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
                     sm += wk.mi[s];
                 }
             }
-            const double zz = g.law[g.material[e]].zz_factor * (xx + yy);
+            const double zz = g.law[g.ix_law[x]].zz_factor * (xx + yy);
             if (g.sxx) {
                 g.sxx[e] = xx;
                 g.syy[e] = yy;
@@ -669,7 +763,34 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
         }
         return hot != 0;
     }
-    // A run, slot by slot into block accumulators: slot k of element e0 + t is pair
+    if (seg.deg == 6) {
+        // A run of interior elements: all six slots in one loop, over sub-ranges [t0, t1) in
+        // which no slot's pairs change block (slot k's move to the next block at wcross[k]).
+        const int block = seg.e0 / block_elements;
+        const double zz_factor = g.law[seg.material].zz_factor;
+        for (int t0 = 0, t1 = 0; t0 < seg.len; t0 = t1) {
+            t1 = seg.len;
+            for (int k = 0; k < 6; ++k)
+                if (seg.wcross[k] > t0)
+                    t1 = std::min(t1, seg.wcross[k]);
+            const double* f[6];
+            long m[6];
+            double sign[6];
+            for (int k = 0; k < 6; ++k) {
+                const bool next = t0 >= seg.wcross[k];
+                const PairWork wk = wm.at(block + seg.wblock[k] + (next ? 1 : 0));
+                const int at = next ? seg.wlocal2[k] + (t0 - seg.wcross[k]) : seg.wlocal[k] + t0;
+                const bool j = (seg.side >> k) & 1u;
+                f[k] = wk.fx + at;
+                m[k] = (j ? wk.mj : wk.mi) - wk.fx;
+                sign[k] = j ? -1.0 : 1.0;
+            }
+            hot |= g.sxx ? gather6<true>(g, f, m, sign, wm.P, t1 - t0, seg.e0 + t0, zz_factor)
+                         : gather6<false>(g, f, m, sign, wm.P, t1 - t0, seg.e0 + t0, zz_factor);
+        }
+        return hot != 0;
+    }
+    // Other runs, slot by slot into block accumulators: slot k of element e0 + t is pair
     // base[k] + t, so every slot is a unit-stride loop, and each element still adds its faces
     // in ascending pair order (slot order).
     const double zz_factor = g.law[seg.material].zz_factor;
@@ -719,8 +840,8 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
                 fx[t] = afx[t];
                 fy[t] = afy[t];
                 tq[t] = atq[t];
-                if (bound) // NaN counts as hot
-                    hot |= !(ops::von_mises_sq(xx, yy, xy, zz) < q_safe) ? 1 : 0;
+                // NaN counts as hot; no branch (a conditional reduction does not vectorize)
+                hot |= bound & !(ops::von_mises_sq(xx, yy, xy, zz) < q_safe) ? 1 : 0;
             }
             continue;
         }
@@ -739,8 +860,8 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
             fx[t] = afx[t];
             fy[t] = afy[t];
             tq[t] = atq[t];
-            if (bound) // NaN counts as hot
-                hot |= !(ops::von_mises_sq(xx, yy, xy, zz) < q_safe) ? 1 : 0;
+            // NaN counts as hot; no branch (a conditional reduction does not vectorize)
+            hot |= bound & !(ops::von_mises_sq(xx, yy, xy, zz) < q_safe) ? 1 : 0;
         }
     }
     return hot != 0;
@@ -1072,6 +1193,28 @@ void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
             element_block_[(e - 1) / block_elements + 1] =
                 static_cast<int>(element_segments_.size());
     }
+    // The faces of the elements of indexed segments, in one compact list in element order
+    // (their adjacency, pair indices and materials are far apart in memory, between rows
+    // that the runs cover): the gathers read it front to back.
+    ix_begin_.assign(1, 0);
+    ix_face_.clear();
+    ix_law_.clear();
+    for (ElementSegment& s : element_segments_) {
+        if (s.deg >= 0)
+            continue;
+        s.ix = static_cast<int>(ix_begin_.size()) - 1;
+        for (int e = s.e0; e < s.e0 + s.len; ++e) {
+            for (int k = adj_begin_[e]; k < adj_begin_[e + 1]; ++k) {
+                const std::uint32_t code = adj_[k];
+                ix_face_.push_back(
+                    {pair_block(code),
+                     static_cast<int>((static_cast<std::uint32_t>(pair_local_[code >> 1]) << 1) |
+                                      (code & 1u))});
+            }
+            ix_begin_.push_back(static_cast<int>(ix_face_.size()));
+            ix_law_.push_back(el.material[e]);
+        }
+    }
     // Segments whose elements all have the same 1/m and 1/J (one material, as built): the
     // kicks take them from the segment.
     for (ElementSegment& s : element_segments_) {
@@ -1104,8 +1247,10 @@ std::size_t FastPath::memory_bytes() const {
                     pair_segments_.capacity() * sizeof(PairSegment) +
                     element_segments_.capacity() * sizeof(ElementSegment) +
                     (indexed_pairs_.capacity() + pair_block_.capacity() +
-                     element_block_.capacity() + pair_local_.capacity() + block_slot_.capacity()) *
-                        sizeof(int);
+                     element_block_.capacity() + pair_local_.capacity() + block_slot_.capacity() +
+                     ix_begin_.capacity() + ix_law_.capacity()) *
+                        sizeof(int) +
+                    ix_face_.capacity() * sizeof(IndexedFace);
     for (const auto& t : thread_breaks_)
         b += t.capacity() * sizeof(BreakEvent);
     return b;
@@ -1197,14 +1342,14 @@ FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRul
                                            ElementStore& el, const PairStore& pr, bool store_sigma,
                                            bool store_occ) {
     GatherArgs g{};
-    g.begin = adj_begin_.data();
-    g.adj = adj_.data();
-    g.material = el.material.data();
     g.law = model.law.data();
     g.w = model.w;
     g.S = model.S;
     g.pj = pr.j.data();
     g.pair_local = pair_local_.data();
+    g.ix_begin = ix_begin_.data();
+    g.ix_face = ix_face_.data();
+    g.ix_law = ix_law_.data();
     g.th = el.theta.data();
     g.th_old = el.theta_old.data();
     g.vol = el.vol.data();

@@ -194,6 +194,12 @@ public:
         int wblock[6] = {}, wlocal[6] = {}, wcross[6] = {}, wlocal2[6] = {};
         bool mass_uniform = false;
         double inv_mass = 0, inv_inertia = 0;
+        int ix = 0; ///< indexed: its first element's entry in ix_begin_, ix_law_
+    };
+    /// A face of an element of an indexed segment: the block of its pair's work values and
+    /// (offset in them << 1) | (1 if the element is the pair's j).
+    struct IndexedFace {
+        int block = 0, local_side = 0;
     };
 
 private:
@@ -219,6 +225,10 @@ private:
     std::vector<PairSegment> pair_segments_;
     std::vector<ElementSegment> element_segments_;
     std::vector<int> indexed_pairs_; ///< the pairs of indexed segments, by block
+    /// The elements of indexed element segments, in order: faces (CSR) and materials.
+    std::vector<int> ix_begin_;
+    std::vector<IndexedFace> ix_face_;
+    std::vector<int> ix_law_;
     std::vector<int> pair_block_, element_block_;
     int blocks_ = 0;
     int reach_ = 0; ///< largest j − i of a pair
