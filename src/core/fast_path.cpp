@@ -628,31 +628,14 @@ MCAFRAC_INLINE void face_slot(const PairWork& wk, long s, int nb, double* __rest
     }
 }
 
-/// Tensors and forces of elements 0 .. n − 1 of a degree-6 run sub-range, in registers: slot k's
-/// face terms are at f_k + t + c·P (c = 0 … 4: fx, fy, txx, tyy, txy; PairWork) and its torque at
-/// f_k + t + m_k; sign_k = −1 when the elements are the pairs' j (x + (−1·F) = x − F exactly).
-/// The sums are those of face_slot, slot by slot. Returns the von Mises flags (hot).
+/// Tensors and forces of elements 0 .. n − 1 of a degree-6 run sub-range, all six slots in
+/// registers: slot k's face terms are at f[k] + t + c·P (c = 0 … 4: fx, fy, txx, tyy, txy;
+/// PairWork) and its torque at f[k] + t + m[k]; sign[k] = −1 when the elements are the pairs' j
+/// (x + (−1·F) = x − F exactly). The sums are those of face_slot, in slot order. Returns the
+/// von Mises flags (hot).
 template <bool StoreSigma>
 MCAFRAC_INLINE long gather6(const GatherArgs& g, const double* const* f, const long* m,
                             const double* sign, long P, int n, long e0, double zz_factor) {
-    const double* __restrict f0 = f[0];
-    const long m0 = m[0];
-    const double s0 = sign[0];
-    const double* __restrict f1 = f[1];
-    const long m1 = m[1];
-    const double s1 = sign[1];
-    const double* __restrict f2 = f[2];
-    const long m2 = m[2];
-    const double s2 = sign[2];
-    const double* __restrict f3 = f[3];
-    const long m3 = m[3];
-    const double s3 = sign[3];
-    const double* __restrict f4 = f[4];
-    const long m4 = m[4];
-    const double s4 = sign[4];
-    const double* __restrict f5 = f[5];
-    const long m5 = m[5];
-    const double s5 = sign[5];
     const long P2 = 2 * P, P3 = 3 * P, P4 = 4 * P;
     double* __restrict fx = g.fx + e0;
     double* __restrict fy = g.fy + e0;
@@ -667,42 +650,16 @@ MCAFRAC_INLINE long gather6(const GatherArgs& g, const double* const* f, const l
 #pragma omp simd reduction(| : hot)
     for (int t = 0; t < n; ++t) {
         double xx = 0.0, yy = 0.0, xy = 0.0, sx = 0.0, sy = 0.0, sm = 0.0;
-        sx += s0 * f0[t];
-        sy += s0 * f0[t + P];
-        xx += f0[t + P2];
-        yy += f0[t + P3];
-        xy += f0[t + P4];
-        sm += f0[t + m0];
-        sx += s1 * f1[t];
-        sy += s1 * f1[t + P];
-        xx += f1[t + P2];
-        yy += f1[t + P3];
-        xy += f1[t + P4];
-        sm += f1[t + m1];
-        sx += s2 * f2[t];
-        sy += s2 * f2[t + P];
-        xx += f2[t + P2];
-        yy += f2[t + P3];
-        xy += f2[t + P4];
-        sm += f2[t + m2];
-        sx += s3 * f3[t];
-        sy += s3 * f3[t + P];
-        xx += f3[t + P2];
-        yy += f3[t + P3];
-        xy += f3[t + P4];
-        sm += f3[t + m3];
-        sx += s4 * f4[t];
-        sy += s4 * f4[t + P];
-        xx += f4[t + P2];
-        yy += f4[t + P3];
-        xy += f4[t + P4];
-        sm += f4[t + m4];
-        sx += s5 * f5[t];
-        sy += s5 * f5[t + P];
-        xx += f5[t + P2];
-        yy += f5[t + P3];
-        xy += f5[t + P4];
-        sm += f5[t + m5];
+#pragma GCC unroll 6
+        for (int k = 0; k < 6; ++k) {
+            const double* ft = f[k] + t;
+            sx += sign[k] * ft[0];
+            sy += sign[k] * ft[P];
+            xx += ft[P2];
+            yy += ft[P3];
+            xy += ft[P4];
+            sm += ft[m[k]];
+        }
         const double zz = zz_factor * (xx + yy);
         fx[t] = sx;
         fy[t] = sy;
