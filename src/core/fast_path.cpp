@@ -275,6 +275,76 @@ inline void kinematics_pair(const KinArgs& k, long p, bool periodic, const PairW
     }
 }
 
+/// Kinematics of a run of pairs in one vector loop, with the Δφ series; returns whether some
+/// pair needs atan2 instead (the caller then recomputes its Δl). FromPositions: the committed
+/// geometry from the positions of the last commit (bit for bit what it wrote), else from the
+/// store.
+template <bool FromPositions>
+MCAFRAC_INLINE long kinematics_run(const KinArgs& k, const PairConstants& c, const PairSegment& seg,
+                                   const PairWork& wk) {
+    const int n = seg.len;
+    const long p = seg.p0, i = seg.i0, j = seg.j0, s = seg.w;
+    const double w = k.w;
+    const double* __restrict xi = k.x + i;
+    const double* __restrict xj = k.x + j;
+    const double* __restrict yi = k.y + i;
+    const double* __restrict yj = k.y + j;
+    const double* __restrict pxi = FromPositions ? k.xp + i : nullptr;
+    const double* __restrict pxj = FromPositions ? k.xp + j : nullptr;
+    const double* __restrict pyi = FromPositions ? k.yp + i : nullptr;
+    const double* __restrict pyj = FromPositions ? k.yp + j : nullptr;
+    const double* __restrict r_old = FromPositions ? nullptr : k.r + p;
+    const double* __restrict nx_old = FromPositions ? nullptr : k.nx + p;
+    const double* __restrict ny_old = FromPositions ? nullptr : k.ny + p;
+    const double* __restrict ti = k.th + i;
+    const double* __restrict tj = k.th + j;
+    const double* __restrict toi = k.th_old + i;
+    const double* __restrict toj = k.th_old + j;
+    const double* __restrict vi = k.vol + i;
+    const double* __restrict vj = k.vol + j;
+    const double* __restrict qi = k.qi + p;
+    const double* __restrict sigma = k.sigma + p;
+    const std::uint8_t* __restrict bonded_in = k.bonded + p;
+    std::int64_t* __restrict bonded = wk.bonded + s;
+    double* __restrict r = wk.rn + s;
+    double* __restrict nx = wk.nxn + s;
+    double* __restrict ny = wk.nyn + s;
+    double* __restrict dr = wk.dr + s;
+    double* __restrict dl = wk.dl + s;
+    double* __restrict wx = wk.wx + s;
+    double* __restrict cw = wk.cw + s;
+    // The bonded flags as 64-bit integers, the width of the doubles: a vector loop that mixes
+    // bytes with doubles is much slower (GCC then picks 16-byte vectors).
+    for (int t = 0; t < n; ++t)
+        bonded[t] = bonded_in[t];
+    long large = 0;
+#pragma omp simd reduction(| : large)
+    for (int t = 0; t < n; ++t) {
+        double r0, nx0, ny0;
+        if constexpr (FromPositions) {
+            ops::pair_axis(pxj[t] - pxi[t], pyj[t] - pyi[t], r0, nx0, ny0);
+        } else {
+            r0 = r_old[t];
+            nx0 = nx_old[t];
+            ny0 = ny_old[t];
+        }
+        const ops::PairMotion mo = ops::pair_motion_series(
+            xj[t] - xi[t], yj[t] - yi[t], r0, nx0, ny0, qi[t], ti[t] - toi[t], tj[t] - toj[t]);
+        dr[t] = mo.dr;
+        dl[t] = mo.dl;
+        r[t] = mo.r_new;
+        nx[t] = mo.nx;
+        ny[t] = mo.ny;
+        const bool counts = ops::predictor_counts(mo.dr, sigma[t], bonded[t] != 0, c.inv_c);
+        const double x =
+            ops::predictor_term(mo.dr, sigma[t], vi[t], vj[t], c.inv_c, c.cl_i, c.cl_j, w);
+        wx[t] = counts ? x : 0.0;
+        cw[t] = counts ? w : 0.0;
+        large |= mo.small ? 0 : 1;
+    }
+    return large;
+}
+
 /// Kinematics of a segment. In a run, blocks of pairs go through a vector loop with the Δφ
 /// series; a block in which some pair needs atan2 (rare: |Δφ| ≥ 1e-2) has those pairs' Δl
 /// recomputed from the saved old geometry.
@@ -291,86 +361,30 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
             kinematics_pair(k, p, true, wk, seg.w + (p - seg.p0));
         return;
     }
-    constexpr int B = 256;
-    double r0[B], nx0[B], ny0[B];
     const PairConstants c = k.table[seg.cls];
-    const double w = k.w;
-    for (int b = 0; b < seg.len; b += B) {
-        const int nb = std::min(B, seg.len - b);
-        const long p = seg.p0 + b, i = seg.i0 + b, j = seg.j0 + b, s = seg.w + b;
-        const double* __restrict xi = k.x + i;
-        const double* __restrict xj = k.x + j;
-        const double* __restrict yi = k.y + i;
-        const double* __restrict yj = k.y + j;
-        const double* __restrict ti = k.th + i;
-        const double* __restrict tj = k.th + j;
-        const double* __restrict toi = k.th_old + i;
-        const double* __restrict toj = k.th_old + j;
-        const double* __restrict vi = k.vol + i;
-        const double* __restrict vj = k.vol + j;
-        double* __restrict r = wk.rn + s;
-        double* __restrict nx = wk.nxn + s;
-        double* __restrict ny = wk.nyn + s;
-        const double* __restrict qi = k.qi + p;
-        const double* __restrict sigma = k.sigma + p;
-        const std::uint8_t* __restrict bonded_in = k.bonded + p;
-        std::int64_t* __restrict bonded = wk.bonded + s;
-        double* __restrict dr = wk.dr + s;
-        double* __restrict dl = wk.dl + s;
-        double* __restrict wx = wk.wx + s;
-        double* __restrict cw = wk.cw + s;
-        // The bonded flags as 64-bit integers, the width of the doubles: a vector loop that mixes
-        // bytes with doubles is much slower (GCC then picks 16-byte vectors).
-        for (int t = 0; t < nb; ++t)
-            bonded[t] = bonded_in[t];
-        if (k.old_from_positions) {
-            // The geometry of the last commit, from its positions (bit for bit what it wrote).
-            const double* __restrict pxi = k.xp + i;
-            const double* __restrict pxj = k.xp + j;
-            const double* __restrict pyi = k.yp + i;
-            const double* __restrict pyj = k.yp + j;
-#pragma omp simd
-            for (int t = 0; t < nb; ++t)
-                ops::pair_axis(pxj[t] - pxi[t], pyj[t] - pyi[t], r0[t], nx0[t], ny0[t]);
-        } else {
-            std::memcpy(r0, k.r + p, sizeof(double) * nb);
-            std::memcpy(nx0, k.nx + p, sizeof(double) * nb);
-            std::memcpy(ny0, k.ny + p, sizeof(double) * nb);
-        }
-        long large = 0;
-#pragma omp simd reduction(| : large)
-        for (int t = 0; t < nb; ++t) {
+    const long large = k.old_from_positions ? kinematics_run<true>(k, c, seg, wk)
+                                            : kinematics_run<false>(k, c, seg, wk);
+    if (large) // some pair needs atan2 (rare: |Δφ| ≥ 1e-2): Δl again, exactly
+        for (int t = 0; t < seg.len; ++t) {
+            const long p = seg.p0 + t, i = seg.i0 + t, j = seg.j0 + t;
+            double r0, nx0, ny0;
+            if (k.old_from_positions)
+                ops::pair_axis(k.xp[j] - k.xp[i], k.yp[j] - k.yp[i], r0, nx0, ny0);
+            else
+                r0 = k.r[p], nx0 = k.nx[p], ny0 = k.ny[p];
             const ops::PairMotion mo =
-                ops::pair_motion_series(xj[t] - xi[t], yj[t] - yi[t], r0[t], nx0[t], ny0[t], qi[t],
-                                        ti[t] - toi[t], tj[t] - toj[t]);
-            dr[t] = mo.dr;
-            dl[t] = mo.dl;
-            r[t] = mo.r_new;
-            nx[t] = mo.nx;
-            ny[t] = mo.ny;
-            const bool counts = ops::predictor_counts(mo.dr, sigma[t], bonded[t] != 0, c.inv_c);
-            const double x =
-                ops::predictor_term(mo.dr, sigma[t], vi[t], vj[t], c.inv_c, c.cl_i, c.cl_j, w);
-            wx[t] = counts ? x : 0.0;
-            cw[t] = counts ? w : 0.0;
-            large |= mo.small ? 0 : 1;
+                ops::pair_motion(k.x[j] - k.x[i], k.y[j] - k.y[i], r0, nx0, ny0, k.qi[p],
+                                 k.th[i] - k.th_old[i], k.th[j] - k.th_old[j]);
+            wk.dl[seg.w + t] = mo.dl;
         }
-        if (large)
-            for (int t = 0; t < nb; ++t) {
-                const ops::PairMotion mo =
-                    ops::pair_motion(xj[t] - xi[t], yj[t] - yi[t], r0[t], nx0[t], ny0[t], qi[t],
-                                     ti[t] - toi[t], tj[t] - toj[t]);
-                dl[t] = mo.dl;
-            }
-        if (k.store_geom) {
-            std::memcpy(k.r + p, r, sizeof(double) * nb);
-            std::memcpy(k.nx + p, nx, sizeof(double) * nb);
-            std::memcpy(k.ny + p, ny, sizeof(double) * nb);
-        }
-        if (k.dr_out) {
-            std::memcpy(k.dr_out + p, dr, sizeof(double) * nb);
-            std::memcpy(k.dl_out + p, dl, sizeof(double) * nb);
-        }
+    if (k.store_geom) {
+        std::memcpy(k.r + seg.p0, wk.rn + seg.w, sizeof(double) * seg.len);
+        std::memcpy(k.nx + seg.p0, wk.nxn + seg.w, sizeof(double) * seg.len);
+        std::memcpy(k.ny + seg.p0, wk.nyn + seg.w, sizeof(double) * seg.len);
+    }
+    if (k.dr_out) {
+        std::memcpy(k.dr_out + seg.p0, wk.dr + seg.w, sizeof(double) * seg.len);
+        std::memcpy(k.dl_out + seg.p0, wk.dl + seg.w, sizeof(double) * seg.len);
     }
 }
 
