@@ -52,6 +52,9 @@ struct FastPath::KinArgs {
     double w;
     const Box* box;
     const int* indexed;
+    /// Per pair segment (index from `segments`): 1 if the run's pairs are all bonded (set here).
+    std::uint8_t* run_bonded;
+    const FastPath::PairSegment* segments;
 };
 
 struct FastPath::UpdateArgs {
@@ -64,6 +67,8 @@ struct FastPath::UpdateArgs {
     double visc_scale, friction;
     double w, S; ///< Model::w, Model::S (face terms)
     const int* indexed;
+    const std::uint8_t* run_bonded; ///< per pair segment, set by the kinematics (KinArgs)
+    const FastPath::PairSegment* segments;
 };
 
 struct FastPath::GatherArgs {
@@ -279,7 +284,7 @@ inline void kinematics_pair(const KinArgs& k, long p, bool periodic, const PairW
 /// pair needs atan2 instead (the caller then recomputes its Δl). FromPositions: the committed
 /// geometry from the positions of the last commit (bit for bit what it wrote), else from the
 /// store.
-template <bool FromPositions>
+template <bool FromPositions, bool AllBonded>
 MCAFRAC_INLINE long kinematics_run(const KinArgs& k, const PairConstants& c, const PairSegment& seg,
                                    const PairWork& wk) {
     const int n = seg.len;
@@ -335,7 +340,8 @@ MCAFRAC_INLINE long kinematics_run(const KinArgs& k, const PairConstants& c, con
         r[t] = mo.r_new;
         nx[t] = mo.nx;
         ny[t] = mo.ny;
-        const bool counts = ops::predictor_counts(mo.dr, sigma[t], bonded[t] != 0, c.inv_c);
+        const bool counts =
+            ops::predictor_counts(mo.dr, sigma[t], AllBonded || bonded[t] != 0, c.inv_c);
         const double x =
             ops::predictor_term(mo.dr, sigma[t], vi[t], vj[t], c.inv_c, c.cl_i, c.cl_j, w);
         wx[t] = counts ? x : 0.0;
@@ -356,14 +362,25 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
             kinematics_pair(k, k.indexed[q], periodic, wk, seg.w + (q - seg.p0));
         return;
     }
+    // Whether the run's pairs are all bonded (the usual case: few pairs break), for this loop
+    // and the pair update: `bonded` is then a constant there, which drops selects.
+    const std::uint8_t* __restrict b8 = k.bonded + seg.p0;
+    unsigned all_bonded = 1;
+#pragma omp simd reduction(& : all_bonded)
+    for (int t = 0; t < seg.len; ++t)
+        all_bonded &= b8[t] != 0 ? 1u : 0u;
+    k.run_bonded[&seg - k.segments] = static_cast<std::uint8_t>(all_bonded);
     if (periodic) {
         for (long p = seg.p0; p < seg.p0 + seg.len; ++p)
             kinematics_pair(k, p, true, wk, seg.w + (p - seg.p0));
         return;
     }
     const PairConstants c = k.table[seg.cls];
-    const long large = k.old_from_positions ? kinematics_run<true>(k, c, seg, wk)
-                                            : kinematics_run<false>(k, c, seg, wk);
+    const bool all = all_bonded != 0;
+    const long large = k.old_from_positions ? (all ? kinematics_run<true, true>(k, c, seg, wk)
+                                                   : kinematics_run<true, false>(k, c, seg, wk))
+                                            : (all ? kinematics_run<false, true>(k, c, seg, wk)
+                                                   : kinematics_run<false, false>(k, c, seg, wk));
     if (large) // some pair needs atan2 (rare: |Δφ| ≥ 1e-2): Δl again, exactly
         for (int t = 0; t < seg.len; ++t) {
             const long p = seg.p0 + t, i = seg.i0 + t, j = seg.j0 + t;
@@ -490,21 +507,16 @@ MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg, con
     const int c = std::min(seg.len, (bi + 1) * block_elements - seg.i0);
     const double* aj = wk.a + (seg.j0 - seg.block * block_elements);
     const double* ai = wm.at(bi).a + (seg.i0 - bi * block_elements);
-    const double* ai2 = c < seg.len ? wm.at(bi + 1).a : ai; // from pair c on
-    // The run's pairs all bonded (the usual case: few pairs break)?
-    const std::int64_t* __restrict flags = wk.bonded + seg.w;
-    long unbonded = 0;
-#pragma omp simd reduction(| : unbonded)
-    for (int t = 0; t < seg.len; ++t)
-        unbonded |= flags[t] == 0 ? 1 : 0;
+    const double* ai2 = c < seg.len ? wm.at(bi + 1).a : ai;       // from pair c on
+    const bool all_bonded = u.run_bonded[&seg - u.segments] != 0; // set by the kinematics
     if (u.sv_out && seg.eta_uniform)
-        update_parts<false, true>(u, seg, wk, ai, ai2, aj, c, unbonded == 0);
+        update_parts<false, true>(u, seg, wk, ai, ai2, aj, c, all_bonded);
     else if (u.sv_out)
-        update_parts<true, true>(u, seg, wk, ai, ai2, aj, c, unbonded == 0);
+        update_parts<true, true>(u, seg, wk, ai, ai2, aj, c, all_bonded);
     else if (seg.eta_uniform)
-        update_parts<false, false>(u, seg, wk, ai, ai2, aj, c, unbonded == 0);
+        update_parts<false, false>(u, seg, wk, ai, ai2, aj, c, all_bonded);
     else
-        update_parts<true, false>(u, seg, wk, ai, ai2, aj, c, unbonded == 0);
+        update_parts<true, false>(u, seg, wk, ai, ai2, aj, c, all_bonded);
 }
 
 /// Predictor gather of a segment: ϑ, Δϑ, a, occupancy; θ_old = θ. Returns whether the
@@ -1084,6 +1096,7 @@ void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
         work_p_ = std::max(work_p_, offset);
     }
     work_p_ = (work_p_ + 7) / 8 * 8; // 64-byte multiples
+    run_bonded_.assign(pair_segments_.size(), 0);
     // Element runs: consecutive elements of one block and one material whose slots continue by
     // one pair.
     element_segments_.clear();
@@ -1221,7 +1234,7 @@ std::size_t FastPath::memory_bytes() const {
                      element_block_.capacity() + pair_local_.capacity() + block_slot_.capacity() +
                      ix_begin_.capacity() + ix_law_.capacity()) *
                         sizeof(int) +
-                    ix_face_.capacity() * sizeof(IndexedFace);
+                    ix_face_.capacity() * sizeof(IndexedFace) + run_bonded_.capacity();
     for (const auto& t : thread_breaks_)
         b += t.capacity() * sizeof(BreakEvent);
     return b;
@@ -1290,7 +1303,9 @@ FastPath::KinArgs FastPath::kin_args(const Box& box, const Model& model, Element
             class_constants_.data(),
             model.w,
             &box,
-            indexed_pairs_.data()};
+            indexed_pairs_.data(),
+            run_bonded_.data(),
+            pair_segments_.data()};
 }
 
 FastPath::UpdateArgs FastPath::update_args(const Model& model, double dt, const ElementStore&,
@@ -1306,6 +1321,8 @@ FastPath::UpdateArgs FastPath::update_args(const Model& model, double dt, const 
     u.visc_scale = 1.0 / (dt * model.d), u.friction = model.friction;
     u.w = model.w, u.S = model.S;
     u.indexed = indexed_pairs_.data();
+    u.run_bonded = run_bonded_.data();
+    u.segments = pair_segments_.data();
     return u;
 }
 

@@ -224,7 +224,8 @@ private:
     // block b owns pair_segments_[pair_block_[b] .. pair_block_[b+1]) and likewise elements.
     std::vector<PairSegment> pair_segments_;
     std::vector<ElementSegment> element_segments_;
-    std::vector<int> indexed_pairs_; ///< the pairs of indexed segments, by block
+    std::vector<int> indexed_pairs_;       ///< the pairs of indexed segments, by block
+    std::vector<std::uint8_t> run_bonded_; ///< per pair segment: all its pairs bonded (this step)
     /// The elements of indexed element segments, in order: faces (CSR) and materials.
     std::vector<int> ix_begin_;
     std::vector<IndexedFace> ix_face_;
