@@ -73,9 +73,6 @@ struct FastPath::UpdateArgs {
 
 struct FastPath::GatherArgs {
     const LawConstants* law;
-    double w, S;
-    // indexed segments: a pair's work values are in the block of pj[p], at pair_local[p]
-    const int *pj, *pair_local;
     /// Indexed element segments: element seg.ix + t has faces ix_face[ix_begin[x] ..
     /// ix_begin[x + 1]) and material ix_law[x] (FastPath::ix_begin_ …).
     const int* ix_begin;
@@ -91,8 +88,7 @@ struct FastPath::GatherArgs {
     /// xp, yp = x, y (the positions of this step's commit) when set (FastPath::xp_, yp_).
     const double *x, *y;
     double *xp, *yp;
-    // tensors_forces (the step's r, n come from the work arrays)
-    const double *sigma, *tau, *qi;
+    // tensors_forces (from the face terms in the work arrays)
     double *sxx, *syy, *sxy, *szz, *fx, *fy, *tq; ///< sxx … szz null: σ̄ not stored
     bool bound;
     double q_safe;
@@ -140,7 +136,7 @@ struct FastPath::WorkMap {
     }
 };
 
-/// block_elements zeros: the face terms of an unused slot of an element run.
+/// block_elements zeros: the predictor terms of an unused slot of an element run.
 alignas(64) constexpr double zeros[block_elements] = {};
 
 namespace {
@@ -351,9 +347,9 @@ MCAFRAC_INLINE long kinematics_run(const KinArgs& k, const PairConstants& c, con
     return large;
 }
 
-/// Kinematics of a segment. In a run, blocks of pairs go through a vector loop with the Δφ
-/// series; a block in which some pair needs atan2 (rare: |Δφ| ≥ 1e-2) has those pairs' Δl
-/// recomputed from the saved old geometry.
+/// Kinematics of a segment. A run goes through a vector loop with the Δφ series; a run in which
+/// some pair needs atan2 (rare: |Δφ| ≥ 1e-2) is done again by the exact per-pair code, which
+/// gives the same values for everything but those pairs' Δl.
 MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bool periodic,
                                     const WorkMap& wm) {
     const PairWork wk = wm.at(seg.block);
@@ -381,19 +377,9 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
                                                    : kinematics_run<true, false>(k, c, seg, wk))
                                             : (all ? kinematics_run<false, true>(k, c, seg, wk)
                                                    : kinematics_run<false, false>(k, c, seg, wk));
-    if (large) // some pair needs atan2 (rare: |Δφ| ≥ 1e-2): Δl again, exactly
-        for (int t = 0; t < seg.len; ++t) {
-            const long p = seg.p0 + t, i = seg.i0 + t, j = seg.j0 + t;
-            double r0, nx0, ny0;
-            if (k.old_from_positions)
-                ops::pair_axis(k.xp[j] - k.xp[i], k.yp[j] - k.yp[i], r0, nx0, ny0);
-            else
-                r0 = k.r[p], nx0 = k.nx[p], ny0 = k.ny[p];
-            const ops::PairMotion mo =
-                ops::pair_motion(k.x[j] - k.x[i], k.y[j] - k.y[i], r0, nx0, ny0, k.qi[p],
-                                 k.th[i] - k.th_old[i], k.th[j] - k.th_old[j]);
-            wk.dl[seg.w + t] = mo.dl;
-        }
+    if (large) // some pair needs atan2 (rare: |Δφ| ≥ 1e-2): the run again, pair by pair
+        for (long p = seg.p0; p < seg.p0 + seg.len; ++p)
+            kinematics_pair(k, p, false, wk, seg.w + (p - seg.p0));
     if (k.store_geom) {
         std::memcpy(k.r + seg.p0, wk.rn + seg.w, sizeof(double) * seg.len);
         std::memcpy(k.nx + seg.p0, wk.nxn + seg.w, sizeof(double) * seg.len);
@@ -627,41 +613,15 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
     return partial != 0;
 }
 
-/// One slot of a run of the tensors-and-forces gather: adds the face terms of pairs at
-/// s .. s + nb − 1 of the work arrays to the accumulators of elements 0 .. nb − 1 of the
-/// block (First: sets them, +0.0 + x = x exactly); J: the elements are the pairs' j (force
-/// −F: x − F = x + (−F) exactly; torque mj). An inactive face has zero terms, which change
-/// no sum (a sum that starts at +0.0 is never −0.0).
-template <bool J, bool First>
-MCAFRAC_INLINE void face_slot(const PairWork& wk, long s, int nb, double* __restrict axx,
-                              double* __restrict ayy, double* __restrict axy,
-                              double* __restrict afx, double* __restrict afy,
-                              double* __restrict atq) {
-    const double* __restrict txx = wk.txx + s;
-    const double* __restrict tyy = wk.tyy + s;
-    const double* __restrict txy = wk.txy + s;
-    const double* __restrict fx = wk.fx + s;
-    const double* __restrict fy = wk.fy + s;
-    const double* __restrict m = (J ? wk.mj : wk.mi) + s;
-#pragma omp simd
-    for (int t = 0; t < nb; ++t) {
-        axx[t] = (First ? 0.0 : axx[t]) + txx[t];
-        ayy[t] = (First ? 0.0 : ayy[t]) + tyy[t];
-        axy[t] = (First ? 0.0 : axy[t]) + txy[t];
-        afx[t] = J ? (First ? 0.0 : afx[t]) - fx[t] : (First ? 0.0 : afx[t]) + fx[t];
-        afy[t] = J ? (First ? 0.0 : afy[t]) - fy[t] : (First ? 0.0 : afy[t]) + fy[t];
-        atq[t] = (First ? 0.0 : atq[t]) + m[t];
-    }
-}
-
-/// Tensors and forces of elements 0 .. n − 1 of a degree-6 run sub-range, all six slots in
-/// registers: slot k's face terms are at f[k] + t + c·P (c = 0 … 4: fx, fy, txx, tyy, txy;
-/// PairWork) and its torque at f[k] + t + m[k]; sign[k] = −1 when the elements are the pairs' j
-/// (x + (−1·F) = x − F exactly). The sums are those of face_slot, in slot order. Returns the
-/// von Mises flags (hot).
-template <bool StoreSigma>
-MCAFRAC_INLINE long gather6(const GatherArgs& g, const double* const* f, const long* m,
-                            const double* sign, long P, int n, long e0, double zz_factor) {
+/// Tensors and forces of elements 0 .. n − 1 of a sub-range of an element run of degree Deg,
+/// all slots in registers: slot k's face terms are at f[k] + t + c·P (c = 0 … 4: fx, fy, txx,
+/// tyy, txy; PairWork) and its torque at f[k] + t + m[k]; sign[k] = −1 when the elements are
+/// the pairs' j (x + (−1·F) = x − F exactly). Each element adds its faces in ascending pair
+/// order (slot order), starting from +0.0: an inactive face's zero terms change no sum (a sum
+/// that starts at +0.0 is never −0.0). Returns the von Mises flags (hot).
+template <int Deg, bool StoreSigma>
+MCAFRAC_INLINE long gather_run(const GatherArgs& g, const double* const* f, const long* m,
+                               const double* sign, long P, int n, long e0, double zz_factor) {
     const long P2 = 2 * P, P3 = 3 * P, P4 = 4 * P;
     double* __restrict fx = g.fx + e0;
     double* __restrict fy = g.fy + e0;
@@ -677,7 +637,7 @@ MCAFRAC_INLINE long gather6(const GatherArgs& g, const double* const* f, const l
     for (int t = 0; t < n; ++t) {
         double xx = 0.0, yy = 0.0, xy = 0.0, sx = 0.0, sy = 0.0, sm = 0.0;
 #pragma GCC unroll 6
-        for (int k = 0; k < 6; ++k) {
+        for (int k = 0; k < Deg; ++k) {
             const double* ft = f[k] + t;
             sx += sign[k] * ft[0];
             sy += sign[k] * ft[P];
@@ -700,6 +660,18 @@ MCAFRAC_INLINE long gather6(const GatherArgs& g, const double* const* f, const l
         hot |= bound & !(ops::von_mises_sq(xx, yy, xy, zz) < q_safe) ? 1 : 0;
     }
     return hot;
+}
+
+/// gather_run for a run of degree deg (1 … 6), σ̄ stored when g.sxx is set.
+template <int Deg = 6>
+MCAFRAC_INLINE long gather_degree(const GatherArgs& g, int deg, const double* const* f,
+                                  const long* m, const double* sign, long P, int n, long e0,
+                                  double zz_factor) {
+    if constexpr (Deg > 1)
+        if (deg < Deg)
+            return gather_degree<Deg - 1>(g, deg, f, m, sign, P, n, e0, zz_factor);
+    return g.sxx ? gather_run<Deg, true>(g, f, m, sign, P, n, e0, zz_factor)
+                 : gather_run<Deg, false>(g, f, m, sign, P, n, e0, zz_factor);
 }
 
 /// Element tensors and forces of a segment, from the face terms of the pair update; returns
@@ -746,106 +718,29 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
         }
         return hot != 0;
     }
-    if (seg.deg == 6) {
-        // A run of interior elements: all six slots in one loop, over sub-ranges [t0, t1) in
-        // which no slot's pairs change block (slot k's move to the next block at wcross[k]).
-        const int block = seg.e0 / block_elements;
-        const double zz_factor = g.law[seg.material].zz_factor;
-        for (int t0 = 0, t1 = 0; t0 < seg.len; t0 = t1) {
-            t1 = seg.len;
-            for (int k = 0; k < 6; ++k)
-                if (seg.wcross[k] > t0)
-                    t1 = std::min(t1, seg.wcross[k]);
-            const double* f[6];
-            long m[6];
-            double sign[6];
-            for (int k = 0; k < 6; ++k) {
-                const bool next = t0 >= seg.wcross[k];
-                const PairWork wk = wm.at(block + seg.wblock[k] + (next ? 1 : 0));
-                const int at = next ? seg.wlocal2[k] + (t0 - seg.wcross[k]) : seg.wlocal[k] + t0;
-                const bool j = (seg.side >> k) & 1u;
-                f[k] = wk.fx + at;
-                m[k] = (j ? wk.mj : wk.mi) - wk.fx;
-                sign[k] = j ? -1.0 : 1.0;
-            }
-            hot |= g.sxx ? gather6<true>(g, f, m, sign, wm.P, t1 - t0, seg.e0 + t0, zz_factor)
-                         : gather6<false>(g, f, m, sign, wm.P, t1 - t0, seg.e0 + t0, zz_factor);
-        }
-        return hot != 0;
-    }
-    // Other runs, slot by slot into block accumulators: slot k of element e0 + t is pair
-    // base[k] + t, so every slot is a unit-stride loop, and each element still adds its faces
-    // in ascending pair order (slot order).
-    const double zz_factor = g.law[seg.material].zz_factor;
+    // A run: slot k of element e0 + t is pair base[k] + t, in one loop over sub-ranges
+    // [t0, t1) in which no slot's pairs change block (slot k's move to the next block at
+    // wcross[k]).
     const int block = seg.e0 / block_elements;
-    // Slot k's pairs have their work values in block + wblock[k] up to element wcross[k], in
-    // the next block from there.
-    PairWork wk[6], wk2[6];
-    for (int k = 0; k < seg.deg; ++k) {
-        wk[k] = wm.at(block + seg.wblock[k]);
-        wk2[k] = seg.wcross[k] < seg.len ? wm.at(block + seg.wblock[k] + 1) : wk[k];
-    }
-    constexpr int B = 256;
-    double axx[B], ayy[B], axy[B], afx[B], afy[B], atq[B];
-    for (int b = 0; b < seg.len; b += B) {
-        const int nb = std::min(B, seg.len - b);
+    const double zz_factor = g.law[seg.material].zz_factor;
+    for (int t0 = 0, t1 = 0; t0 < seg.len; t0 = t1) {
+        t1 = seg.len;
+        for (int k = 0; k < seg.deg; ++k)
+            if (seg.wcross[k] > t0)
+                t1 = std::min(t1, seg.wcross[k]);
+        const double* f[6];
+        long m[6];
+        double sign[6];
         for (int k = 0; k < seg.deg; ++k) {
-            const int c = std::clamp(seg.wcross[k] - b, 0, nb);
-            for (int part = 0; part < 2; ++part) {
-                const int t0 = part ? c : 0, t1 = part ? nb : c;
-                if (t0 >= t1)
-                    continue;
-                const long s =
-                    part ? seg.wlocal2[k] + (b + t0 - seg.wcross[k]) : seg.wlocal[k] + b + t0;
-                const PairWork& pw = part ? wk2[k] : wk[k];
-                const bool first = k == 0; // the first slot sets the accumulators
-                if ((seg.side >> k) & 1u)
-                    first ? face_slot<true, true>(pw, s, t1 - t0, axx + t0, ayy + t0, axy + t0,
-                                                  afx + t0, afy + t0, atq + t0)
-                          : face_slot<true, false>(pw, s, t1 - t0, axx + t0, ayy + t0, axy + t0,
-                                                   afx + t0, afy + t0, atq + t0);
-                else
-                    first ? face_slot<false, true>(pw, s, t1 - t0, axx + t0, ayy + t0, axy + t0,
-                                                   afx + t0, afy + t0, atq + t0)
-                          : face_slot<false, false>(pw, s, t1 - t0, axx + t0, ayy + t0, axy + t0,
-                                                    afx + t0, afy + t0, atq + t0);
-            }
+            const bool next = t0 >= seg.wcross[k];
+            const PairWork wk = wm.at(block + seg.wblock[k] + (next ? 1 : 0));
+            const int at = next ? seg.wlocal2[k] + (t0 - seg.wcross[k]) : seg.wlocal[k] + t0;
+            const bool j = (seg.side >> k) & 1u;
+            f[k] = wk.fx + at;
+            m[k] = (j ? wk.mj : wk.mi) - wk.fx;
+            sign[k] = j ? -1.0 : 1.0;
         }
-        const long e0 = seg.e0 + b;
-        double* __restrict fx = g.fx + e0;
-        double* __restrict fy = g.fy + e0;
-        double* __restrict tq = g.tq + e0;
-        if (!g.sxx) { // σ̄ not stored
-#pragma omp simd reduction(| : hot)
-            for (int t = 0; t < nb; ++t) {
-                const double xx = axx[t], yy = ayy[t], xy = axy[t];
-                const double zz = zz_factor * (xx + yy);
-                fx[t] = afx[t];
-                fy[t] = afy[t];
-                tq[t] = atq[t];
-                // NaN counts as hot; no branch (a conditional reduction does not vectorize)
-                hot |= bound & !(ops::von_mises_sq(xx, yy, xy, zz) < q_safe) ? 1 : 0;
-            }
-            continue;
-        }
-        double* __restrict sxx = g.sxx + e0;
-        double* __restrict syy = g.syy + e0;
-        double* __restrict sxy = g.sxy + e0;
-        double* __restrict szz = g.szz + e0;
-#pragma omp simd reduction(| : hot)
-        for (int t = 0; t < nb; ++t) {
-            const double xx = axx[t], yy = ayy[t], xy = axy[t];
-            const double zz = zz_factor * (xx + yy);
-            sxx[t] = xx;
-            syy[t] = yy;
-            sxy[t] = xy;
-            szz[t] = zz;
-            fx[t] = afx[t];
-            fy[t] = afy[t];
-            tq[t] = atq[t];
-            // NaN counts as hot; no branch (a conditional reduction does not vectorize)
-            hot |= bound & !(ops::von_mises_sq(xx, yy, xy, zz) < q_safe) ? 1 : 0;
-        }
+        hot |= gather_degree(g, seg.deg, f, m, sign, wm.P, t1 - t0, seg.e0 + t0, zz_factor);
     }
     return hot != 0;
 }
@@ -1327,14 +1222,9 @@ FastPath::UpdateArgs FastPath::update_args(const Model& model, double dt, const 
 }
 
 FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRule* rule,
-                                           ElementStore& el, const PairStore& pr, bool store_sigma,
-                                           bool store_occ) {
+                                           ElementStore& el, bool store_sigma, bool store_occ) {
     GatherArgs g{};
     g.law = model.law.data();
-    g.w = model.w;
-    g.S = model.S;
-    g.pj = pr.j.data();
-    g.pair_local = pair_local_.data();
     g.ix_begin = ix_begin_.data();
     g.ix_face = ix_face_.data();
     g.ix_law = ix_law_.data();
@@ -1346,9 +1236,6 @@ FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRul
     g.occ = store_occ ? el.occupancy.data() : nullptr;
     g.occ_out = el.occupancy.data();
     g.occ_full = occ_full_;
-    g.sigma = pr.sigma.data();
-    g.tau = pr.tau.data();
-    g.qi = pr.qi.data();
     g.x = el.x.data();
     g.y = el.y.data();
     g.xp = g.yp = nullptr;
@@ -1444,9 +1331,9 @@ void FastPath::kinematics(const Box& box, const Model& model, ElementStore& el, 
         K.kinematics(k, seg[s], periodic, wm);
 }
 
-void FastPath::mean_stress(const Model& model, ElementStore& el, const PairStore& pr) {
+void FastPath::mean_stress(const Model& model, ElementStore& el, const PairStore&) {
     prepare_work(false);
-    const GatherArgs g = gather_args(model, nullptr, el, pr);
+    const GatherArgs g = gather_args(model, nullptr, el);
     const Kernels& K = kernels(isa_index_);
     const ElementSegment* seg = element_segments_.data();
     const WorkMap wm = work_map(0);
@@ -1468,9 +1355,9 @@ void FastPath::pair_update(const Model& model, double dt, const ElementStore& el
 }
 
 void FastPath::tensors_forces(const Model& model, const FractureRule& rule, ElementStore& el,
-                              const PairStore& pr) {
+                              const PairStore&) {
     prepare_work(false);
-    const GatherArgs g = gather_args(model, &rule, el, pr);
+    const GatherArgs g = gather_args(model, &rule, el);
     const Kernels& K = kernels(isa_index_);
     const ElementSegment* seg = element_segments_.data();
     const WorkMap wm = work_map(0);
@@ -1503,7 +1390,7 @@ void FastPath::sweep(const Box& box, const Model& model, double dt, const Fractu
     // σ̄ is needed by criteria() every step unless the von Mises bound applies (which then
     // recomputes what it needs on a step with an element near the threshold).
     const bool store_sigma = store_fields_ || (rule.enabled() && !(von_mises_bound(rule) > 0));
-    GatherArgs g = gather_args(model, &rule, el, pr, store_sigma, store_fields_);
+    GatherArgs g = gather_args(model, &rule, el, store_sigma, store_fields_);
     // The committed r, n go to the store when σ̄ does (then every reader of the store has
     // them); else they are recomputed at the next step from the positions of this commit,
     // xp_ = x and yp_ = y, set by the mean-stress gather once the block's last pair is done.

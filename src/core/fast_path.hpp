@@ -209,7 +209,7 @@ private:
     KinArgs kin_args(const Box& box, const Model& model, ElementStore& el, PairStore& pr);
     UpdateArgs update_args(const Model& model, double dt, const ElementStore& el, PairStore& pr);
     GatherArgs gather_args(const Model& model, const FractureRule* rule, ElementStore& el,
-                           const PairStore& pr, bool store_sigma = true, bool store_occ = true);
+                           bool store_sigma = true, bool store_occ = true);
     void build_segments(const ElementStore& el, const PairStore& pr);
     /// Lag L of the fused sweep in blocks, and its number of regions.
     int lag() const;
