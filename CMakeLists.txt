@@ -66,6 +66,7 @@ add_library(mcafrac_static
   src/static/stiffness.cpp
   src/static/solver.cpp
   src/static/sla.cpp
+  src/static/incremental.cpp
 )
 target_link_libraries(mcafrac_static PUBLIC mcafrac_core ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY} BLAS::BLAS)
 

@@ -46,6 +46,7 @@ mcafrac_test(test_fracture verification/test_fracture.cpp verification mcafrac_a
 # Quasi-static vs explicit on a tiny punch (issue 7).
 mcafrac_test(test_quasi_static verification/test_quasi_static.cpp verification mcafrac_app)
 mcafrac_test(test_condensation verification/test_condensation.cpp verification mcafrac_app)
+mcafrac_test(test_incremental verification/test_incremental.cpp verification mcafrac_app)
 
 # Golden regression: a small punch pull-off up to crack initiation against stored results.
 add_test(NAME regression.golden_small_punch

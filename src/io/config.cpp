@@ -303,6 +303,7 @@ std::vector<Section> schema(Config& c) {
                      {"checkpoint_every", &r.checkpoint_every, "", ge(0)},
                      {"checkpoint_interval", &r.checkpoint_interval, "s", ge(0)},
                      {"solver", &r.solver, "", any(), {"explicit", "quasi_static"}},
+                     {"static_path", &r.static_path, "", any(), {"proportional", "incremental"}},
                      {"zone", &r.zone, "", any(), {"auto", "single", "all"}},
                      {"zone_margin", &r.zone_margin, "m", ge(0)},
                      {"inner_zone_margin", &r.inner_zone_margin, "m", ge(0)},

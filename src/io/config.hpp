@@ -95,6 +95,11 @@ struct Config {
         /// "explicit" (time stepping, default) | "quasi_static" (sequentially linear breaking,
         /// docs/quasi_static.md)
         std::string solver = "explicit";
+        /// Quasi-static path: "proportional" (one solve per break, the load proportional to the
+        /// driven displacement between breaks, holonomic friction; zones and condensation) |
+        /// "incremental" (the event-driven path with the explicit law in rate form and friction
+        /// offsets; the whole sample, no zones). docs/quasi_static.md §3.3
+        std::string static_path = "proportional";
         /// Quasi-static breaking zone: "auto" (the driven body and the other bodies within
         /// zone_margin of the contact; the problem is condensed onto it, and once more onto the
         /// inner zone within inner_zone_margin of the contact; a pair outside them that would

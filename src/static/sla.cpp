@@ -272,40 +272,9 @@ void Sla::refactorize() {
 }
 
 void Sla::change_face(std::size_t p, Face f, bool unbond) {
-    // Only the pair's own springs and the many-body terms of its two elements depend on its state.
     std::vector<RankOne> old_terms, new_terms;
-    auto collect = [&](std::vector<RankOne>& out) {
-        RankOne t[2];
-        for (int k = 0, n = model_.pair_terms(p, t); k < n; ++k)
-            out.push_back(t[k]);
-        for (const int e : {model_.pair_i(p), model_.pair_j(p)})
-            for (int k = 0, n = model_.element_terms(e, t); k < n; ++k)
-                out.push_back(t[k]);
-    };
-    collect(old_terms);
     gcr_.open = false; // the operator changes
-    if (unbond)
-        model_.unbond(p, f);
-    else
-        model_.set_face(p, f);
-    collect(new_terms);
-    // Terms the change leaves as they were (a closed face that starts or stops sliding keeps its
-    // normal spring and its elements' many-body terms) would be added and removed again:
-    // dropped, which is exact and saves their updates.
-    for (std::size_t a = 0; a < old_terms.size();) {
-        const auto same = std::find_if(new_terms.begin(), new_terms.end(), [&](const RankOne& t) {
-            const RankOne& o = old_terms[a];
-            return t.coef == o.coef && t.size == o.size &&
-                   std::equal(t.dof, t.dof + t.size, o.dof) &&
-                   std::equal(t.val, t.val + t.size, o.val);
-        });
-        if (same == new_terms.end()) {
-            ++a;
-            continue;
-        }
-        new_terms.erase(same);
-        old_terms.erase(old_terms.begin() + std::ptrdiff_t(a));
-    }
+    change_face_terms(model_, p, f, unbond, new_terms, old_terms);
     if (check_model_)
         face_log_.push_back({p, f, std::int8_t(model_.slip_sign(p)), unbond});
     const SolverStats& st = solver_.stats();
@@ -1013,15 +982,7 @@ void Sla::break_pairs(const std::vector<std::size_t>& pairs) {
 }
 
 bool Sla::interface_open() const {
-    bool any = false;
-    for (std::size_t p = 0; p < model_.pairs(); ++p) {
-        if (!interface_[p])
-            continue;
-        any = true;
-        if (model_.bonded(p) || model_.face(p) != Face::open)
-            return false;
-    }
-    return any;
+    return qs::interface_open(model_, interface_);
 }
 
 } // namespace mcafrac::qs
@@ -1029,30 +990,7 @@ bool Sla::interface_open() const {
 namespace mcafrac::qs {
 
 void write_state(const Sla& sla, double lambda, Simulation& sim) {
-    const StaticModel& m = sla.model();
-    const auto& u = sla.displacement();
-    const LinearState& s = sla.state();
-    const auto& t = sla.tensors();
-    ElementStore& el = sim.el;
-    for (std::size_t e = 0; e < el.n; ++e) {
-        el.x[e] = el.x_ref[e] + lambda * u[3 * e];
-        el.y[e] = el.y_ref[e] + lambda * u[3 * e + 1];
-        el.theta[e] = el.theta_old[e] = lambda * u[3 * e + 2];
-        el.vx[e] = el.vy[e] = el.omega[e] = 0.0;
-        el.vol[e] = lambda * s.vol[e];
-        el.sxx[e] = lambda * t[e].xx;
-        el.syy[e] = lambda * t[e].yy;
-        el.sxy[e] = lambda * t[e].xy;
-        el.szz[e] = lambda * t[e].zz;
-    }
-    PairStore& pr = sim.pr;
-    for (std::size_t p = 0; p < pr.m; ++p) {
-        pr.bonded[p] = m.bonded(p);
-        const bool open = m.face(p) == Face::open;
-        pr.sigma[p] = lambda * (open ? std::max(s.sigma[p], 0.0) : s.sigma_t[p]);
-        pr.tau[p] = lambda * s.tau_t[p];
-        pr.sigma_v[p] = pr.tau_v[p] = 0.0;
-    }
+    write_static_state(sla.model(), sla.displacement(), sla.state(), sla.tensors(), lambda, sim);
 }
 
 } // namespace mcafrac::qs

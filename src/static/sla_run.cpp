@@ -3,6 +3,7 @@
 #include "app/run_common.hpp"
 #include "app/setup.hpp"
 #include "io/output.hpp"
+#include "static/incremental.hpp"
 #include "static/sla.hpp"
 
 #include <nlohmann/json.hpp>
@@ -50,6 +51,20 @@ double peak_rss() {
         std::getline(in, key);
     }
     return 0.0;
+}
+
+/// summary.json → solver_seconds: the CHOLMOD calls' times and counts.
+nlohmann::ordered_json solver_json(const qs::SolverStats& st) {
+    return {{"analyze", st.analyze_s},
+            {"factorize", st.factor_s},
+            {"solve", st.solve_s},
+            {"update", st.update_s},
+            {"factorizations", st.factorizations},
+            {"solves", st.solves},
+            {"subset", st.subset_s},
+            {"subset_solves", st.subset_solves},
+            {"subset_mean_fraction", st.subset_mean_fraction()},
+            {"rank_one_updates", st.updates}};
 }
 
 /// The body of the driven row (the punch).
@@ -126,13 +141,162 @@ qs::SlaOptions sla_options(const Experiment& ex) {
     return o;
 }
 
+/// run.static_path = "incremental": the event-driven path of static/incremental.hpp with the
+/// outputs of the proportional one (docs/quasi_static.md §3.3, §5).
+int run_incremental(const Config& cfg, const RunOptions& opt, Experiment& ex,
+                    std::chrono::steady_clock::time_point wall0) {
+    Simulation& sim = *ex.sim;
+    const fs::path dir(opt.out_dir);
+    qs::IncrementalPath path(sim, incremental_options(ex));
+    const double t_setup =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    const int frames = cfg.output.snapshots;
+    const double umax = cfg.run.max_displacement;
+    const double hold_u = ex.motion.velocity * ex.detachment_hold;
+    CsvWriter load((dir / "load.csv").string(), load_columns());
+    CsvWriter broken((dir / "broken_pairs.csv").string(), broken_pairs_columns());
+    PvdSeries element_series((dir / "elements.pvd").string());
+    PvdSeries pair_series((dir / "pairs.pvd").string());
+    int frame = 0;
+    long segments = 0, broken_total = 0, zero_segments = 0;
+    double peak = 0, u_peak = 0, first_break_force = NAN, below_since = -1;
+    std::string stop_reason = "max_displacement";
+    auto snapshot = [&] {
+        qs::write_static_state(path.model(), path.displacement(), path.state(), path.tensors(), 1.0,
+                               sim);
+        write_frame(dir.string(), sim, time_at(ex.motion, path.load()), cfg.output.pairs, frame,
+                    element_series, pair_series);
+    };
+    // The elastic energy is not ½FU once friction dissipates: that column is left empty (NaN);
+    // summary.json gives the driven row's work.
+    auto record = [&](double f, double support) {
+        load.row({double(segments), time_at(ex.motion, path.load()), path.load(), f,
+                  f / ex.contact_width, support, 0.0, NAN, double(broken_total)});
+        if (f > peak)
+            peak = f, u_peak = path.load();
+    };
+    double next_frame_u = frames > 1 ? umax / (frames - 1) : 2 * umax;
+    record(path.force(), path.support_force());
+    if (frames > 0)
+        snapshot();
+    while (true) {
+        // While the force is below the detachment fraction, load no further than the hold.
+        double limit = umax;
+        if (cfg.run.stop_at_detachment && below_since >= 0)
+            limit = std::min(umax, below_since + hold_u);
+        const qs::PathSegment seg = path.advance(limit);
+        ++segments;
+        zero_segments = seg.length > 0 ? 0 : zero_segments + 1;
+        if (zero_segments > 100000)
+            throw std::runtime_error("quasi-static incremental path: no progress in 100000 "
+                                     "segments at U = " +
+                                     std::to_string(path.load()) + " m");
+        // The point reached, then (when its events dropped a traction) the state after them.
+        record(seg.force_before, seg.support_before);
+        if (!seg.broken.empty()) {
+            if (broken_total == 0) {
+                first_break_force = seg.force_before;
+                if (frames > 0)
+                    snapshot();
+            }
+            for (std::size_t k = 0; k < seg.broken.size(); ++k)
+                broken.line(broken_pair_line(sim, segments, time_at(ex.motion, path.load()),
+                                             seg.broken[k], seg.broken_index[k]));
+            broken_total += long(seg.broken.size());
+        }
+        if (path.force() != seg.force_before)
+            record(path.force(), path.support_force());
+        if (frames > 1 && path.load() >= next_frame_u) {
+            snapshot();
+            while (next_frame_u <= path.load())
+                next_frame_u += umax / (frames - 1);
+        }
+        if (opt.progress && segments % 500 == 0)
+            std::fprintf(stderr, "mcafrac: %ld segments, u = %.4g m, F = %.4g N/m, broken %ld\n",
+                         segments, path.load(), path.force(), broken_total);
+        if (path.pending())
+            continue;
+        if (cfg.run.stop_at_detachment && broken_total > 0) {
+            if (path.interface_open()) {
+                stop_reason = "detached";
+                break;
+            }
+            if (path.force() < cfg.run.detachment_fraction * peak) {
+                if (below_since < 0)
+                    below_since = path.load();
+                else if (path.load() >= below_since + hold_u * (1 - 1e-12)) {
+                    stop_reason = "detached";
+                    break;
+                }
+            } else {
+                below_since = -1;
+            }
+        }
+        if (path.load() >= umax)
+            break;
+    }
+    if (frames > 0)
+        snapshot();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    const qs::SolverStats& st = path.solver_stats();
+    const qs::IncrementalPath::Counters& c = path.counters();
+    nlohmann::ordered_json j;
+    j["status"] = "completed";
+    j["solver"] = "quasi_static";
+    j["static_path"] = "incremental";
+    j["config"] = opt.config_name;
+    describe_sample(j, sim);
+    j["steps"] = segments;
+    describe_result(j, ex, cfg,
+                    {path.load(), stop_reason, peak, u_peak, broken_total, first_break_force});
+    j["initial_stiffness_N_per_m2"] = path.initial_stiffness();
+    j["driven_work_J_per_m"] = path.work();
+    j["segments"] = c.segments;
+    j["release_segments"] = c.releases;
+    j["linear_solves"] = c.linear_solves;
+    j["gcr_iterations"] = c.iterations;
+    j["unconverged_solves"] = c.unconverged;
+    j["active_set_changes"] = c.face_changes;
+    j["rate_rounds"] = c.rate_rounds;
+    j["active_set_violations"] = c.rate_violations;
+    j["fragments_released"] = c.fragments;
+    j["mechanism_locks"] = c.mechanism_locks;
+    j["wall_seconds"] = wall;
+    j["setup_seconds"] = t_setup;
+    j["solver_seconds"] = solver_json(st);
+    j["factor_nonzeros"] = st.nnz_factor;
+    j["peak_rss_bytes"] = peak_rss();
+    write_text_atomic((dir / "summary.json").string(), j.dump(2) + "\n");
+    std::printf("strength %.6g Pa (peak force %.6g N/m at displacement %.4g m), %ld broken pairs, "
+                "stopped: %s\n",
+                peak / ex.contact_width, peak, u_peak, broken_total, stop_reason.c_str());
+    std::printf("%ld path segments (%ld releases), %zu elements, %.1f s wall; outputs in %s\n",
+                segments, c.releases, sim.el.n, wall, opt.out_dir.c_str());
+    return 0;
+}
+
+qs::IncrementalOptions incremental_options(const Experiment& ex) {
+    const qs::SlaOptions so = sla_options(ex);
+    qs::IncrementalOptions io;
+    io.driven = so.driven;
+    io.driven_elements = so.driven_elements;
+    io.support_elements = so.support_elements;
+    io.rule = so.rule;
+    io.friction = ex.sim->model().friction;
+    return io;
+}
+
 int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     const auto wall0 = std::chrono::steady_clock::now();
     Experiment ex;
     const Config cfg = begin_run(cfg_in, opt, ex);
     Simulation& sim = *ex.sim;
     const fs::path dir(opt.out_dir);
-    std::fprintf(stderr, ", quasi-static solver\n");
+    std::fprintf(stderr, ", quasi-static solver%s\n",
+                 cfg.run.static_path == "incremental" ? ", incremental path" : "");
+    if (cfg.run.static_path == "incremental")
+        return run_incremental(cfg, opt, ex, wall0);
 
     qs::SlaOptions so = sla_options(ex);
     // The breaking zone (docs/quasi_static.md §4.2) and inside it the inner zone (§4.3), grown in
@@ -483,16 +647,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     j["active_set_hold_releases"] = sla.hold_releases();
     j["wall_seconds"] = wall;
     j["setup_seconds"] = t_setup;
-    j["solver_seconds"] = {{"analyze", st.analyze_s},
-                           {"factorize", st.factor_s},
-                           {"solve", st.solve_s},
-                           {"update", st.update_s},
-                           {"factorizations", st.factorizations},
-                           {"solves", st.solves},
-                           {"subset", st.subset_s},
-                           {"subset_solves", st.subset_solves},
-                           {"subset_mean_fraction", st.subset_mean_fraction()},
-                           {"rank_one_updates", st.updates}};
+    j["solver_seconds"] = solver_json(st);
     j["sla_seconds"] = {
         {"operator", sla.times().op},          {"operator_applications", sla.times().ops},
         {"friction", sla.times().friction},    {"state", sla.times().state},

@@ -5,6 +5,7 @@
 #include "app/run.hpp"
 #include "app/setup.hpp"
 #include "io/config.hpp"
+#include "static/incremental.hpp"
 #include "static/sla.hpp"
 
 #include <algorithm>
@@ -74,6 +75,8 @@ SideMargins grown_sides(const Simulation& sim, SideMargins mg, std::size_t pair,
 /// The options of the experiment's quasi-static solve: driven row and component, support row,
 /// fracture rule (the rest at their defaults; no zone).
 qs::SlaOptions sla_options(const Experiment& ex);
+/// The same for the incremental path (run.static_path = "incremental").
+qs::IncrementalOptions incremental_options(const Experiment& ex);
 
 /// Runs `cfg` with the quasi-static solver. Exit code and exceptions as run_experiment.
 int run_quasi_static(const Config& cfg, const RunOptions& opt);

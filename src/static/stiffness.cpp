@@ -296,6 +296,78 @@ int StaticModel::element_terms(std::size_t k, RankOne out[1]) const {
     return 1;
 }
 
+bool interface_open(const StaticModel& m, const std::vector<std::uint8_t>& interface) {
+    bool any = false;
+    for (std::size_t p = 0; p < m.pairs(); ++p) {
+        if (!interface[p])
+            continue;
+        any = true;
+        if (m.bonded(p) || m.face(p) != Face::open)
+            return false;
+    }
+    return any;
+}
+
+void change_face_terms(StaticModel& m, std::size_t p, Face f, bool unbond,
+                       std::vector<RankOne>& added, std::vector<RankOne>& removed) {
+    // Only the pair's own springs and the many-body terms of its two elements depend on its state.
+    auto collect = [&](std::vector<RankOne>& out) {
+        RankOne t[2];
+        for (int k = 0, n = m.pair_terms(p, t); k < n; ++k)
+            out.push_back(t[k]);
+        for (const int e : {m.pair_i(p), m.pair_j(p)})
+            for (int k = 0, n = m.element_terms(std::size_t(e), t); k < n; ++k)
+                out.push_back(t[k]);
+    };
+    collect(removed);
+    if (unbond)
+        m.unbond(p, f);
+    else
+        m.set_face(p, f);
+    collect(added);
+    // Terms the change leaves as they were (a closed face that starts or stops sliding keeps its
+    // normal spring and its elements' many-body terms) would be added and removed again:
+    // dropped, which is exact and saves their updates.
+    for (std::size_t a = 0; a < removed.size();) {
+        const auto same = std::find_if(added.begin(), added.end(), [&](const RankOne& t) {
+            const RankOne& o = removed[a];
+            return t.coef == o.coef && t.size == o.size &&
+                   std::equal(t.dof, t.dof + t.size, o.dof) &&
+                   std::equal(t.val, t.val + t.size, o.val);
+        });
+        if (same == added.end()) {
+            ++a;
+            continue;
+        }
+        added.erase(same);
+        removed.erase(removed.begin() + std::ptrdiff_t(a));
+    }
+}
+
+void write_static_state(const StaticModel& m, const std::vector<double>& u, const LinearState& s,
+                        const std::vector<Stress>& t, double lambda, Simulation& sim) {
+    ElementStore& el = sim.el;
+    for (std::size_t e = 0; e < el.n; ++e) {
+        el.x[e] = el.x_ref[e] + lambda * u[3 * e];
+        el.y[e] = el.y_ref[e] + lambda * u[3 * e + 1];
+        el.theta[e] = el.theta_old[e] = lambda * u[3 * e + 2];
+        el.vx[e] = el.vy[e] = el.omega[e] = 0.0;
+        el.vol[e] = lambda * s.vol[e];
+        el.sxx[e] = lambda * t[e].xx;
+        el.syy[e] = lambda * t[e].yy;
+        el.sxy[e] = lambda * t[e].xy;
+        el.szz[e] = lambda * t[e].zz;
+    }
+    PairStore& pr = sim.pr;
+    for (std::size_t p = 0; p < pr.m; ++p) {
+        pr.bonded[p] = m.bonded(p);
+        const bool open = m.face(p) == Face::open;
+        pr.sigma[p] = lambda * (open ? std::max(s.sigma[p], 0.0) : s.sigma_t[p]);
+        pr.tau[p] = lambda * s.tau_t[p];
+        pr.sigma_v[p] = pr.tau_v[p] = 0.0;
+    }
+}
+
 std::vector<std::vector<int>> StaticModel::coupling(const std::vector<std::uint8_t>* only) const {
     auto neighbours = [&](std::size_t e) {
         std::vector<int> nb{int(e)};

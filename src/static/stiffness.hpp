@@ -179,6 +179,21 @@ void StaticModel::add_friction(const LinearState& s, const std::vector<int>& sli
     }
 }
 
+/// True when every pair flagged in `interface` is unbonded and open (and there is one).
+bool interface_open(const StaticModel& m, const std::vector<std::uint8_t>& interface);
+
+/// Changes the face of pair p (breaking it with `unbond`) and returns the rank-one terms of K
+/// that the change adds and removes (terms it leaves as they were are in neither list): the
+/// low-rank update of a factorisation of K.
+void change_face_terms(StaticModel& m, std::size_t p, Face f, bool unbond,
+                       std::vector<RankOne>& added, std::vector<RankOne>& removed);
+
+/// Copies a static state (displacement per DOF, state, element tensors, all times `lambda`) into
+/// the stores of `sim`, for the output grids: positions, angles, face stresses (σ*, the law
+/// stress, for open faces), bonded flags and element tensors; velocities zero.
+void write_static_state(const StaticModel& m, const std::vector<double>& u, const LinearState& s,
+                        const std::vector<Stress>& t, double lambda, Simulation& sim);
+
 /// 1/(1 + λ f_free/(2G)) of an element with occupancy o: ops::predictor_element applied to Θ = 1.
 double free_face_factor(double occupancy, const LawConstants& law);
 

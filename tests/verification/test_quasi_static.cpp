@@ -4,6 +4,8 @@
 #include "static/sla.hpp"
 #include "static/sla_run.hpp"
 
+#include "tiny_punch.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,18 +14,6 @@
 
 namespace mcafrac {
 namespace {
-
-Config tiny_punch(double e, const std::string& mode) {
-    char text[640];
-    std::snprintf(text, sizeof text,
-                  "version = 1\n[geometry]\nelement_size = 1e-3\nhalf_space_width = 0.016\n"
-                  "half_space_height = 0.008\npunch_width = 0.006\npunch_height = 0.004\n"
-                  "[materials.punch]\nyoungs_modulus = %g\n[loading]\nmode = \"%s\"\n"
-                  "strain_rate = 0.3\n[fracture]\ncriterion = \"von_mises\"\n"
-                  "[run]\nmax_displacement = 1e-4\n",
-                  200e9 * e, mode.c_str());
-    return parse_config(text);
-}
 
 struct Explicit {
     double slope = 0;       ///< least-squares F/U over the loading before the first break
