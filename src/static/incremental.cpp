@@ -657,15 +657,18 @@ PathSegment IncrementalPath::advance(double u_limit) {
             pending_ = false; // released: equilibrium at the new states
         return seg;
     }
-    // Events within the tie margin of the first happen together.
-    // In a release the direction's rates can be large (a fragment nearly loose), so the margin
-    // there is relative to the step itself.
-    const double window = t + opt_.tie * (seg.release ? t : U_);
+    // Events within the tie margin of the first happen together. Breaks of mirror-image pairs
+    // differ by the solve's error in the load, so their margin in a loading segment is relative
+    // to the load. A contact change made early is a jump of its traction (a face closed in
+    // tension), and the rates can be large (a stiff punch, a fragment nearly loose), so the
+    // margin of contact events, and of everything in a release, is relative to the step.
+    const double window = t + opt_.tie * t;
+    const double break_window = t + opt_.tie * (seg.release ? t : U_);
     std::sort(events.begin(), events.end(),
               [](const Event& x1, const Event& x2) { return x1.t < x2.t; });
     std::vector<std::uint8_t> done(m, 0);
     for (const Event& e : events) {
-        if (e.t > window || done[e.p])
+        if (e.t > (e.brk ? break_window : window) || done[e.p])
             continue;
         done[e.p] = 1;
         if (e.brk) {
