@@ -26,8 +26,8 @@ IncrementalPath::IncrementalPath(const Simulation& sim, IncrementalOptions opt)
     : opt_(std::move(opt)), model_(sim), free_(model_), solver_(opt_.solver) {
     interface_ = sim.pr.interface;
     const Model& md = model_.model();
-    const PairConstants k0 = md.pair_constants(0, 0);
-    reg_ = opt_.regularization * md.S * k0.inv_c;
+    bond_stiffness_ = bond_stiffness(md);
+    reg_ = bond_stiffness(md, opt_.regularization);
     const std::size_t n = model_.elements(), m = model_.pairs();
     u1_.assign(model_.dofs(), 0.0);
     const int comp = static_cast<int>(opt_.driven);
@@ -43,18 +43,14 @@ IncrementalPath::IncrementalPath(const Simulation& sim, IncrementalOptions opt)
     for (std::size_t e = 0; e < n; ++e)
         spin_[e] = loose(e);
     // A rotational spring of one bond's stiffness at the element radius (N·m/m per rad).
-    bond_stiffness_ = md.S * k0.inv_c;
     R_ = md.R;
     spin_stiffness_ = bond_stiffness_ * md.R * md.R;
     cur_.vol.assign(n, 0.0);
     refactorize();
     refresh();
     // The elastic stiffness and the scale of the load's right-hand side.
-    std::vector<double> ku;
-    model_.apply(u1_, ku);
-    std::vector<double> b(std::size_t(free_.size())), x;
-    for (std::int64_t k = 0; k < free_.size(); ++k)
-        b[std::size_t(k)] = -ku[std::size_t(free_.global[std::size_t(k)])];
+    const std::vector<double> b = rhs();
+    std::vector<double> x;
     load_norm_ = std::sqrt(dot(b, b));
     solve(b, x);
     LinearState r;
@@ -69,8 +65,7 @@ void IncrementalPath::refactorize() {
     SparseUpper k = assemble(model_, free_, reg_);
     for (std::int64_t c = 0; c < free_.size(); ++c) // the diagonal is the column's last entry
         if (locked(free_.global[std::size_t(c)]))
-            k.val[std::size_t(k.col_ptr[std::size_t(c) + 1] - 1)] +=
-                lock_stiffness(free_.global[std::size_t(c)]);
+            k.val[std::size_t(k.col_ptr[std::size_t(c) + 1] - 1)] += spin_stiffness_;
     solver_.factorize(k);
     changes_since_factor_ = 0;
 }
@@ -114,15 +109,20 @@ bool IncrementalPath::breakable(std::size_t p) const {
     return opt_.rule.enabled() && model_.bonded(p) && (!opt_.rule.interface_only || interface_[p]);
 }
 
-void IncrementalPath::reactions(const LinearState& s, double& driven, double& support) const {
-    std::vector<double> f;
-    model_.internal_forces(s, f);
+void IncrementalPath::reactions(const std::vector<double>& f, double& driven,
+                                double& support) const {
     const int comp = static_cast<int>(opt_.driven);
     driven = support = 0;
     for (const int e : opt_.driven_elements)
         driven -= f[std::size_t(3 * e + comp)];
     for (const int e : opt_.support_elements)
         support += f[std::size_t(3 * e + comp)];
+}
+
+void IncrementalPath::reactions(const LinearState& s, double& driven, double& support) const {
+    std::vector<double> f;
+    model_.internal_forces(s, f);
+    reactions(f, driven, support);
 }
 
 void IncrementalPath::refresh() {
@@ -144,12 +144,7 @@ void IncrementalPath::refresh() {
     }
     model_.element_tensors(cur_, tensors_);
     model_.internal_forces(cur_, fint_);
-    const int comp = static_cast<int>(opt_.driven);
-    force_ = support_ = 0;
-    for (const int e : opt_.driven_elements)
-        force_ -= fint_[std::size_t(3 * e + comp)];
-    for (const int e : opt_.support_elements)
-        support_ += fint_[std::size_t(3 * e + comp)];
+    reactions(fint_, force_, support_);
 }
 
 std::vector<double> IncrementalPath::expand(const std::vector<double>& x, double drive) const {
@@ -160,6 +155,25 @@ std::vector<double> IncrementalPath::expand(const std::vector<double>& x, double
         for (std::size_t d = 0; d < full.size(); ++d)
             full[d] += drive * u1_[d];
     return full;
+}
+
+std::vector<double> IncrementalPath::rhs() const {
+    const std::int64_t nf = free_.size();
+    std::vector<double> out(static_cast<std::size_t>(nf));
+    if (pending_) { // the residual: K δ = f_int brings the internal forces to zero at t = 1
+        for (std::int64_t k = 0; k < nf; ++k)
+            out[std::size_t(k)] = fint_[std::size_t(free_.global[std::size_t(k)])];
+    } else { // the load: −K u₁
+        std::vector<double> ku;
+        model_.apply(u1_, ku);
+        for (std::int64_t k = 0; k < nf; ++k)
+            out[std::size_t(k)] = -ku[std::size_t(free_.global[std::size_t(k)])];
+    }
+    // A locked DOF's force is reacted by its lock, not released or driven.
+    for (std::int64_t k = 0; k < nf; ++k)
+        if (locked(free_.global[std::size_t(k)]))
+            out[std::size_t(k)] = 0.0;
+    return out;
 }
 
 void IncrementalPath::apply_free(const std::vector<double>& x, std::vector<double>& ax) const {
@@ -227,15 +241,11 @@ bool IncrementalPath::locked(int g) const {
     return g % 3 == 2 && spin_[std::size_t(g / 3)];
 }
 
-double IncrementalPath::lock_stiffness(int g) const {
-    return g % 3 == 2 ? spin_stiffness_ : 0.0;
-}
-
 void IncrementalPath::add_locks(const std::vector<double>& x, std::vector<double>& ax) const {
     for (std::size_t k = 0; k < x.size(); ++k) {
         const int g = free_.global[k];
         if (locked(g))
-            ax[k] += lock_stiffness(g) * x[k];
+            ax[k] += spin_stiffness_ * x[k];
     }
 }
 
@@ -367,14 +377,20 @@ void IncrementalPath::clear_free_fragments(const Fragments& f, std::vector<doubl
     }
 }
 
-int IncrementalPath::lock_mechanism(const std::vector<double>& x) {
-    std::size_t kmax = 0; // the DOF the solve moved most (rotations times R)
+std::size_t IncrementalPath::most_moved(const std::vector<double>& x, double rotation_scale) const {
+    std::size_t kmax = 0;
     double best = 0;
     for (std::size_t k = 0; k < x.size(); ++k) {
-        const double v = std::abs(x[k]) * (free_.global[k] % 3 == 2 ? R_ : 1.0);
+        const double v = std::abs(x[k]) * (free_.global[k] % 3 == 2 ? rotation_scale : 1.0);
         if (v > best)
             best = v, kmax = k;
     }
+    return kmax;
+}
+
+int IncrementalPath::lock_mechanism(const std::vector<double>& x) {
+    const std::size_t kmax = most_moved(x, R_); // rotations times R
+    const double best = std::abs(x[kmax]) * (free_.global[kmax] % 3 == 2 ? R_ : 1.0);
     const int g = free_.global[kmax];
     const std::size_t e = std::size_t(g / 3);
     if (g % 3 != 2) {
@@ -410,11 +426,7 @@ int IncrementalPath::lock_mechanism(const std::vector<double>& x) {
 }
 
 bool IncrementalPath::release_fragment(const Fragments& f, const std::vector<double>& x) {
-    std::size_t kmax = 0; // the DOF the solve moved most
-    for (std::size_t k = 0; k < x.size(); ++k)
-        if (std::abs(x[k]) > std::abs(x[kmax]))
-            kmax = k;
-    const int frag = f.root[std::size_t(free_.global[kmax] / 3)];
+    const int frag = f.root[std::size_t(free_.global[most_moved(x, 1.0)] / 3)];
     if (f.anchored[std::size_t(frag)] || !f.held[std::size_t(frag)])
         return false;
     for (std::size_t p = 0; p < model_.pairs(); ++p)
@@ -440,24 +452,6 @@ PathSegment IncrementalPath::advance(double u_limit) {
         seg.complete = true;
         return seg;
     }
-    const std::int64_t nf = free_.size();
-    auto rhs = [&] {
-        std::vector<double> out(static_cast<std::size_t>(nf));
-        if (pending_) { // the residual: K δ = f_int brings the internal forces to zero at t = 1
-            for (std::int64_t k = 0; k < nf; ++k)
-                out[std::size_t(k)] = fint_[std::size_t(free_.global[std::size_t(k)])];
-        } else {
-            std::vector<double> ku;
-            model_.apply(u1_, ku);
-            for (std::int64_t k = 0; k < nf; ++k)
-                out[std::size_t(k)] = -ku[std::size_t(free_.global[std::size_t(k)])];
-        }
-        // A locked DOF's force is reacted by its lock, not released or driven.
-        for (std::int64_t k = 0; k < nf; ++k)
-            if (locked(free_.global[std::size_t(k)]))
-                out[std::size_t(k)] = 0.0;
-        return out;
-    };
     ++counters_.segments;
     if (pending_)
         ++counters_.releases;
@@ -483,9 +477,10 @@ PathSegment IncrementalPath::advance(double u_limit) {
         // A mechanism: the solve fails, or a displacement (rotations times R) is 10³ times what
         // the load can do in an elastic structure (a unit driven displacement; a residual force
         // over one bond's stiffness).
-        double xmax = 0, bmax = 0;
-        for (std::size_t k = 0; k < x.size(); ++k)
-            xmax = std::max(xmax, std::abs(x[k]) * (free_.global[k] % 3 == 2 ? R_ : 1.0));
+        const std::size_t kmax = x.empty() ? 0 : most_moved(x, R_);
+        const double xmax =
+            x.empty() ? 0.0 : std::abs(x[kmax]) * (free_.global[kmax] % 3 == 2 ? R_ : 1.0);
+        double bmax = 0;
         for (const double bi : b)
             bmax = std::max(bmax, std::abs(bi));
         const double reach = pending_ ? bmax / bond_stiffness_ : 1.0;

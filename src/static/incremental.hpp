@@ -119,8 +119,14 @@ private:
     void apply_free(const std::vector<double>& x, std::vector<double>& ax) const;
     /// Full-DOF displacement of a free solution plus `drive` × the unit driven displacement.
     std::vector<double> expand(const std::vector<double>& x, double drive) const;
-    /// Driven and support reactions of a state (N/m, per unit of it).
+    /// Driven and support reactions of internal forces f (per DOF), or of a state (N/m).
+    void reactions(const std::vector<double>& f, double& driven, double& support) const;
     void reactions(const LinearState& s, double& driven, double& support) const;
+    /// The right-hand side of the next direction (free DOFs): the residual f_int while one is
+    /// pending, else the load −K u₁; zero on locked DOFs.
+    std::vector<double> rhs() const;
+    /// The free DOF with the largest |x_k| (rotations times `rotation_scale`).
+    std::size_t most_moved(const std::vector<double>& x, double rotation_scale) const;
     /// The changes the rate `r` asks of the faces at the edge of their state (pair, face, slip
     /// sign); `release_only`: only opening and sliding.
     std::vector<std::tuple<std::size_t, Face, int>> rate_changes(const LinearState& r,
@@ -178,8 +184,6 @@ private:
     bool loose(std::size_t e) const;
     /// True when global DOF g is locked (a rotation of spin_).
     bool locked(int g) const;
-    /// The lock's spring (S/C·R² for a rotation, none for a translation).
-    double lock_stiffness(int g) const;
     void add_locks(const std::vector<double>& x, std::vector<double>& ax) const;
     /// Cycle guard: contact changes per face since the path last moved on, and those faces.
     std::vector<std::uint8_t> flips_;

@@ -36,9 +36,7 @@ Sla::Sla(const Simulation& sim, SlaOptions opt)
     : opt_(std::move(opt)), model_(sim), free_(model_), solver_(opt_.solver) {
     interface_ = sim.pr.interface;
     // Regularisation relative to the stiffness of a bond between two elements of material 0.
-    const Model& md = model_.model();
-    const PairConstants k0 = md.pair_constants(0, 0);
-    reg_ = opt_.regularization * md.S * k0.inv_c;
+    reg_ = bond_stiffness(model_.model(), opt_.regularization);
     // The deferred checks beside the solves with two threads or more (docs/quasi_static.md
     // §4.4); the explicit solver's rule for the default.
     const int threads = opt_.check_threads > 0           ? opt_.check_threads

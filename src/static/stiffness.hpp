@@ -179,6 +179,12 @@ void StaticModel::add_friction(const LinearState& s, const std::vector<int>& sli
     }
 }
 
+/// `factor` × S/C of a bond between two elements of material 0 (N/m per m): the stiffness scale
+/// of the regularisation and of the locks.
+inline double bond_stiffness(const Model& md, double factor = 1.0) {
+    return factor * md.S * md.pair_constants(0, 0).inv_c;
+}
+
 /// True when every pair flagged in `interface` is unbonded and open (and there is one).
 bool interface_open(const StaticModel& m, const std::vector<std::uint8_t>& interface);
 
