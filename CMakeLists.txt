@@ -42,8 +42,9 @@ target_link_libraries(mcafrac_core PUBLIC mcafrac_warnings)
 # not depend on the thread count. Release flags only (-O3): no -march (the CI machine may differ)
 # and no -ffast-math (IEEE semantics keep the two step paths bit-identical and the NaN checks
 # working). -fno-math-errno drops the errno branch around sqrt; it changes no result.
-# -ffp-contract=off: no fused multiply-add anywhere, so that the fast path's AVX2/AVX-512 kernels
-# (selected at run time, fast_path.cpp), its SSE2 kernels and the reference loops round alike.
+# -ffp-contract=off: no fused multiply-add but the explicit std::fma of step_ops.hpp, so that the
+# fast path's AVX2/AVX-512 kernels (selected at run time, fast_path.cpp; they fuse in hardware),
+# its SSE2 kernels and the reference loops (libm's fma, correctly rounded too) round alike.
 target_compile_options(mcafrac_core PRIVATE -fno-math-errno -ffp-contract=off)
 # The fast path's kernels select between computed values instead of branching; -fno-trapping-math
 # lets the vectoriser compute both sides of such a select (values are unchanged: no code looks at

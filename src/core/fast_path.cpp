@@ -213,9 +213,9 @@ MCAFRAC_INLINE void kick_range(const KickArgs& k, long e0, long e1, bool drift, 
 #pragma omp simd
     for (long e = e0; e < e1; ++e) {
         kick(e);
-        x[e] += dt * vx[e];
-        y[e] += dt * vy[e];
-        th[e] += dt * om[e];
+        x[e] = ops::drift(x[e], vx[e], dt);
+        y[e] = ops::drift(y[e], vy[e], dt);
+        th[e] = ops::drift(th[e], om[e], dt);
     }
 }
 
@@ -639,8 +639,8 @@ MCAFRAC_INLINE long gather_run(const GatherArgs& g, const double* const* f, cons
 #pragma GCC unroll 6
         for (int k = 0; k < Deg; ++k) {
             const double* ft = f[k] + t;
-            sx += sign[k] * ft[0];
-            sy += sign[k] * ft[P];
+            sx = std::fma(sign[k], ft[0], sx); // sign = ±1: exact, sx ± F as in the reference
+            sy = std::fma(sign[k], ft[P], sy);
             xx += ft[P2];
             yy += ft[P3];
             xy += ft[P4];
@@ -779,8 +779,8 @@ struct Kernels {
 
 MCAFRAC_KERNEL_SET(generic, )
 #if MCAFRAC_MULTI_ISA
-MCAFRAC_KERNEL_SET(avx2, __attribute__((target("avx2"))))
-MCAFRAC_KERNEL_SET(avx512, __attribute__((target("avx512f,avx512vl,avx512dq,avx512bw"))))
+MCAFRAC_KERNEL_SET(avx2, __attribute__((target("avx2,fma"))))
+MCAFRAC_KERNEL_SET(avx512, __attribute__((target("avx512f,avx512vl,avx512dq,avx512bw,fma"))))
 #endif
 #undef MCAFRAC_KERNEL_SET
 
@@ -810,7 +810,7 @@ int isa_index(VectorIsa want) {
 #if MCAFRAC_MULTI_ISA
     __builtin_cpu_init();
     int have = 0;
-    if (__builtin_cpu_supports("avx2"))
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"))
         have = 1;
     if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw"))

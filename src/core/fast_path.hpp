@@ -41,7 +41,9 @@
 // is added as +0.0 in the vector loops, which leaves a sum bit for bit unchanged (a sum that
 // starts at +0.0 is never −0.0). The two paths are bit-identical, for any number of threads and
 // any VectorIsa (tests/unit/test_fast_path.cpp). The library is built with -ffp-contract=off so
-// that no ISA variant fuses a multiply-add.
+// that no ISA variant fuses a multiply-add of its own: the only fused ones are the std::fma of
+// step_ops.hpp, rounded once everywhere (FMA instructions in the AVX2 and AVX-512 kernels, which
+// need a CPU with FMA; libm's fma in the reference loops and the SSE2 kernels).
 //
 // Nothing is allocated and no virtual call is made inside a step (the per-thread break buffers
 // grow only when more pairs break in one step than ever before).

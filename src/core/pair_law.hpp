@@ -32,12 +32,12 @@ struct BondedLaw {
     double d_qi = 0; ///< R_i Δε_i, increment of i's lever arm (m); j's follows from q_j = r − q_i
 
     /// Δσ = (Δr + c_i a_i + c_j a_j)/(c_i + c_j), Δτ = Δl/(c_i + c_j),
-    /// R_i Δε_i = c_i (Δσ − a_i).
+    /// R_i Δε_i = c_i (Δσ − a_i); the sum is fused, fma(c_j, a_j, fma(c_i, a_i, Δr)).
     /// `inv_c` = 1/(c_i + c_j), as in PairConstants.
     static BondedLaw evaluate(double dr, double dl, double ci, double cj, double inv_c, double ai,
                               double aj) {
         BondedLaw out;
-        out.d_sigma = (dr + ci * ai + cj * aj) * inv_c;
+        out.d_sigma = std::fma(cj, aj, std::fma(ci, ai, dr)) * inv_c;
         out.d_tau = dl * inv_c;
         out.d_qi = ci * (out.d_sigma - ai);
         return out;

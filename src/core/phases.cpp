@@ -20,9 +20,9 @@ void half_kick(ElementStore& el, double dt, double mass_damping) {
 
 void drift(ElementStore& el, double dt) {
     for (std::size_t e = 0; e < el.n; ++e) {
-        el.x[e] += dt * el.vx[e];
-        el.y[e] += dt * el.vy[e];
-        el.theta[e] += dt * el.omega[e];
+        el.x[e] = ops::drift(el.x[e], el.vx[e], dt);
+        el.y[e] = ops::drift(el.y[e], el.vy[e], dt);
+        el.theta[e] = ops::drift(el.theta[e], el.omega[e], dt);
     }
 }
 

@@ -8,6 +8,12 @@
 // once, in Model::make / Model::pair_constants or by the caller, and the loops multiply by the
 // reciprocal. The only divisions left in a step are 1/r_new per pair and the free-face
 // correction of elements with missing or open faces.
+//
+// Products that are added are fused where it saves an operation: std::fma(a, b, c) = a·b + c
+// rounded once (IEEE 754), the same on every machine whether the hardware fuses (the fast
+// path's AVX2/AVX-512 kernels) or the library computes it (the reference loops, the SSE2
+// kernels). Nothing else is fused: the library is built with -ffp-contract=off, so the fusing is
+// exactly the one written here, in both paths.
 #pragma once
 
 #include "core/model.hpp"
@@ -28,7 +34,8 @@ inline bool small_angle_ok(double s, double c) {
 }
 inline double small_angle_series(double s) {
     const double s2 = s * s;
-    return s + s * s2 * (1.0 / 6.0 + s2 * (3.0 / 40.0 + s2 * (5.0 / 112.0)));
+    const double p = std::fma(s2, std::fma(s2, 5.0 / 112.0, 3.0 / 40.0), 1.0 / 6.0);
+    return std::fma(s * s2, p, s);
 }
 inline double small_angle(double s, double c) {
     return small_angle_ok(s, c) ? small_angle_series(s) : std::atan2(s, c);
@@ -48,16 +55,24 @@ struct PairMotion {
 inline double pair_slip(double r, double r_new, double dphi, double qi, double dth_i,
                         double dth_j) {
     const double qj = r - qi;
-    return 0.5 * (r + r_new) * dphi - (qi * dth_i + qj * dth_j);
+    return std::fma(0.5 * (r + r_new), dphi, -std::fma(qi, dth_i, qj * dth_j));
 }
 
 /// Distance and unit normal of a pair from (dx, dy) = x_j − x_i: the geometry that a step
 /// commits (pair_motion_series), so that it can be recomputed bit for bit from the positions.
 inline void pair_axis(double dx, double dy, double& r, double& nx, double& ny) {
-    r = std::sqrt(dx * dx + dy * dy);
+    r = std::sqrt(std::fma(dx, dx, dy * dy));
     const double inv = 1.0 / r;
     nx = dx * inv;
     ny = dy * inv;
+}
+
+/// sin and cos of the rotation from the unit vector (nx0, ny0) to (nx, ny): n0 × n and n0 · n.
+inline double rotation_sin(double nx0, double ny0, double nx, double ny) {
+    return std::fma(nx0, ny, -(ny0 * nx));
+}
+inline double rotation_cos(double nx0, double ny0, double nx, double ny) {
+    return std::fma(nx0, nx, ny0 * ny);
 }
 
 /// (dx, dy) = x_j − x_i now; r, (nx0, ny0), qi the committed geometry; dth_k = θ_k − θ_old,k.
@@ -68,7 +83,7 @@ inline PairMotion pair_motion_series(double dx, double dy, double r, double nx0,
     PairMotion m;
     pair_axis(dx, dy, m.r_new, m.nx, m.ny);
     // Rotation of the pair axis from the old normal to the new one.
-    const double s = nx0 * m.ny - ny0 * m.nx, c = nx0 * m.nx + ny0 * m.ny;
+    const double s = rotation_sin(nx0, ny0, m.nx, m.ny), c = rotation_cos(nx0, ny0, m.nx, m.ny);
     m.small = small_angle_ok(s, c);
     m.dr = m.r_new - r;
     m.dl = pair_slip(r, m.r_new, small_angle_series(s), qi, dth_i, dth_j);
@@ -79,7 +94,8 @@ inline PairMotion pair_motion(double dx, double dy, double r, double nx0, double
                               double dth_i, double dth_j) {
     PairMotion m = pair_motion_series(dx, dy, r, nx0, ny0, qi, dth_i, dth_j);
     if (!m.small) {
-        const double s = nx0 * m.ny - ny0 * m.nx, c = nx0 * m.nx + ny0 * m.ny;
+        const double s = rotation_sin(nx0, ny0, m.nx, m.ny);
+        const double c = rotation_cos(nx0, ny0, m.nx, m.ny);
         m.dl = pair_slip(r, m.r_new, std::atan2(s, c), qi, dth_i, dth_j);
     }
     return m;
@@ -95,7 +111,7 @@ inline bool predictor_counts(double dr, double sigma, bool bonded, double inv_c)
 inline double predictor_term(double dr, double sigma, double vol_i, double vol_j, double inv_c,
                              double cl_i, double cl_j, double w) {
     const double s0 = predictor_stress(dr, inv_c);
-    const double m_old = (cl_i * vol_i + cl_j * vol_j) * inv_c;
+    const double m_old = std::fma(cl_i, vol_i, cl_j * vol_j) * inv_c;
     return w * (sigma - m_old + s0);
 }
 
@@ -105,7 +121,7 @@ inline double predictor_term(double dr, double sigma, double vol_i, double vol_j
 inline void predictor_element(double theta_sum, double occupancy, const LawConstants& l,
                               double& vol, double& dvol, double& a) {
     const double f_free = std::max(0.0, 2.0 - occupancy);
-    const double denom = 1.0 + f_free * l.lambda_over_two_g;
+    const double denom = std::fma(f_free, l.lambda_over_two_g, 1.0);
     const double quotient = theta_sum / denom; // computed always: no branch in vector loops
     const double vol_new = denom == 1.0 ? theta_sum : quotient;
     dvol = vol_new - vol;
@@ -154,8 +170,9 @@ struct FaceTensor {
     double xx = 0, yy = 0, xy = 0;
 };
 inline FaceTensor face_tensor(double sigma, double tau, double nx, double ny, double w) {
-    return {w * (sigma * nx * nx - tau * nx * ny), w * (sigma * ny * ny + tau * nx * ny),
-            w * (sigma * nx * ny + 0.5 * tau * (nx * nx - ny * ny))};
+    const double tnn = tau * nx * ny;
+    return {w * std::fma(sigma * nx, nx, -tnn), w * std::fma(sigma * ny, ny, tnn),
+            w * std::fma(sigma * nx, ny, 0.5 * tau * std::fma(nx, nx, -(ny * ny)))};
 }
 
 /// One face's force on element i, F = S[(σ+σ_v)n + (τ+τ_v)t] (element j gets −F), and the
@@ -167,7 +184,7 @@ inline FaceForce face_force(double sigma, double sigma_v, double tau, double tau
                             double ny, double S) {
     const double fn = S * (sigma + sigma_v);
     const double ft = S * (tau + tau_v);
-    return {fn * nx - ft * ny, fn * ny + ft * nx, ft};
+    return {std::fma(fn, nx, -(ft * ny)), std::fma(fn, ny, ft * nx), ft};
 }
 
 /// One face's terms in the sums of its two elements, zero when the face transmits no traction
@@ -198,7 +215,11 @@ inline double von_mises_sq(double xx, double yy, double xy, double zz) {
 
 /// Half kick of one velocity component: v ← keep·v + h·f·(1/m).
 inline double kick(double v, double f, double inv_m, double h, double keep) {
-    return keep * v + h * f * inv_m;
+    return std::fma(h * f, inv_m, keep * v);
+}
+/// Drift of one coordinate: x ← x + Δt·v.
+inline double drift(double x, double v, double dt) {
+    return std::fma(dt, v, x);
 }
 
 } // namespace mcafrac::ops

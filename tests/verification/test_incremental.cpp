@@ -40,9 +40,13 @@ TEST(IncrementalPath, SameLinearProblemAsProportionalBeforeTheFirstBreak) {
         while (seg.broken.empty())
             seg = path.advance(1.0);
         // The first break is the first crossing of the same linear criterion values: it agrees
-        // to the tie margin (10⁻⁶) and the same pair breaks first.
+        // to the tie margin (10⁻⁶) and the same pairs break first. Pairs within the tie margin
+        // (here the symmetric pairs under the punch) break together, listed by the path in the
+        // order it found them, which round-off decides: compared as sets.
         EXPECT_NEAR(path.load() / u_break, 1.0, 2e-6) << mode;
-        EXPECT_EQ(seg.broken.front(), crit.front()) << mode;
+        std::vector<std::size_t> first(seg.broken.begin(), seg.broken.end());
+        std::sort(first.begin(), first.end());
+        EXPECT_EQ(first, crit) << mode;
         EXPECT_NEAR(path.force() / (u_break * sla.force()), 1.0, 2e-6) << mode;
     }
 }
