@@ -377,20 +377,19 @@ void IncrementalPath::clear_free_fragments(const Fragments& f, std::vector<doubl
     }
 }
 
-std::size_t IncrementalPath::most_moved(const std::vector<double>& x, double rotation_scale) const {
-    std::size_t kmax = 0;
-    double best = 0;
+IncrementalPath::Moved IncrementalPath::most_moved(const std::vector<double>& x,
+                                                   double rotation_scale) const {
+    Moved m;
     for (std::size_t k = 0; k < x.size(); ++k) {
         const double v = std::abs(x[k]) * (free_.global[k] % 3 == 2 ? rotation_scale : 1.0);
-        if (v > best)
-            best = v, kmax = k;
+        if (v > m.size)
+            m = {k, v};
     }
-    return kmax;
+    return m;
 }
 
 int IncrementalPath::lock_mechanism(const std::vector<double>& x) {
-    const std::size_t kmax = most_moved(x, R_); // rotations times R
-    const double best = std::abs(x[kmax]) * (free_.global[kmax] % 3 == 2 ? R_ : 1.0);
+    const auto [kmax, best] = most_moved(x, R_); // rotations times R
     const int g = free_.global[kmax];
     const std::size_t e = std::size_t(g / 3);
     if (g % 3 != 2) {
@@ -426,7 +425,7 @@ int IncrementalPath::lock_mechanism(const std::vector<double>& x) {
 }
 
 bool IncrementalPath::release_fragment(const Fragments& f, const std::vector<double>& x) {
-    const int frag = f.root[std::size_t(free_.global[most_moved(x, 1.0)] / 3)];
+    const int frag = f.root[std::size_t(free_.global[most_moved(x, 1.0).k] / 3)];
     if (f.anchored[std::size_t(frag)] || !f.held[std::size_t(frag)])
         return false;
     for (std::size_t p = 0; p < model_.pairs(); ++p)
@@ -477,9 +476,7 @@ PathSegment IncrementalPath::advance(double u_limit) {
         // A mechanism: the solve fails, or a displacement (rotations times R) is 10³ times what
         // the load can do in an elastic structure (a unit driven displacement; a residual force
         // over one bond's stiffness).
-        const std::size_t kmax = x.empty() ? 0 : most_moved(x, R_);
-        const double xmax =
-            x.empty() ? 0.0 : std::abs(x[kmax]) * (free_.global[kmax] % 3 == 2 ? R_ : 1.0);
+        const double xmax = most_moved(x, R_).size;
         double bmax = 0;
         for (const double bi : b)
             bmax = std::max(bmax, std::abs(bi));

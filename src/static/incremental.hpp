@@ -125,8 +125,13 @@ private:
     /// The right-hand side of the next direction (free DOFs): the residual f_int while one is
     /// pending, else the load −K u₁; zero on locked DOFs.
     std::vector<double> rhs() const;
-    /// The free DOF with the largest |x_k| (rotations times `rotation_scale`).
-    std::size_t most_moved(const std::vector<double>& x, double rotation_scale) const;
+    /// The free DOF k with the largest size |x_k| (rotations times `rotation_scale`); k = 0 and
+    /// size 0 when x is empty or zero.
+    struct Moved {
+        std::size_t k = 0;
+        double size = 0;
+    };
+    Moved most_moved(const std::vector<double>& x, double rotation_scale) const;
     /// The changes the rate `r` asks of the faces at the edge of their state (pair, face, slip
     /// sign); `release_only`: only opening and sliding.
     std::vector<std::tuple<std::size_t, Face, int>> rate_changes(const LinearState& r,
