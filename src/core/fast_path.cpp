@@ -78,6 +78,7 @@ struct FastPath::GatherArgs {
     const int* ix_begin;
     const FastPath::IndexedFace* ix_face;
     const int* ix_law;
+    const FastPath::SubRange* subs; ///< the sub-ranges of the element runs (FastPath::sub_ranges_)
     // mean_stress
     const double* th;
     double *th_old, *vol, *dvol, *a, *occ; ///< dvol, a: el.dvol, el.a, or null (not recorded)
@@ -97,7 +98,7 @@ struct FastPath::GatherArgs {
 /// Double work arrays per slot (PairWork).
 constexpr int work_doubles = 7;
 /// Elements per block of the fused sweep (segments never cross a block boundary).
-constexpr int block_elements = 256;
+constexpr int block_elements = 384;
 
 /// The work arrays of one block's pairs (FastPath::work_d_, work_i_). The kinematics writes
 /// Δr, Δl, the predictor's terms, r, n and the bonded flags; the mean-stress gather reads the
@@ -124,9 +125,15 @@ struct FastPath::WorkMap {
     long P;          ///< entries per array and slot
     const int* slot; ///< block_slot_: own slot ≥ 0, or −1 − (block mod ring)
     int ring, base;  ///< ring slots per thread, this thread's first ring slot
-    PairWork at(int block) const {
+    /// The slot of a block's work arrays.
+    long slot_of(int block) const {
         const int own = slot[block]; // −1 − (block mod ring) for the blocks of the ring
-        const long s = own >= 0 ? own : base - 1 - own;
+        return own >= 0 ? own : base - 1 - own;
+    }
+    /// The first work array (Δr, then fx) of a block; array c is at + c·P.
+    double* pairs(int block) const { return d + slot_of(block) * work_doubles * P; }
+    PairWork at(int block) const {
+        const long s = slot_of(block);
         double* x = d + s * work_doubles * P;
         double* A[work_doubles];
         for (int k = 0; k < work_doubles; ++k)
@@ -135,6 +142,12 @@ struct FastPath::WorkMap {
                 A[1], A[2], A[3], A[4], A[5], A[6], i + s * P, e + s * block_elements};
     }
 };
+
+/// The interior of a hex lattice (build_lattice's pair order): an element is the j of at most
+/// 3 pairs, so a block's pairs fill at most hex_stride entries of each work array (work_p_ is
+/// rounded up to it), and a degree-6 element's slots 0, 2, 4 are those where it is the j.
+constexpr long hex_stride = 3 * block_elements;
+constexpr int hex_side = 0b010101;
 
 /// block_elements zeros: the predictor terms of an unused slot of an element run.
 alignas(64) constexpr double zeros[block_elements] = {};
@@ -315,9 +328,11 @@ MCAFRAC_INLINE long kinematics_run(const KinArgs& k, const PairConstants& c, con
     double* __restrict wx = wk.wx + s;
     double* __restrict cw = wk.cw + s;
     // The bonded flags as 64-bit integers, the width of the doubles: a vector loop that mixes
-    // bytes with doubles is much slower (GCC then picks 16-byte vectors).
-    for (int t = 0; t < n; ++t)
-        bonded[t] = bonded_in[t];
+    // bytes with doubles is much slower (GCC then picks 16-byte vectors). Not needed when all
+    // are bonded: then no loop reads them (the pair update takes the run's flag).
+    if constexpr (!AllBonded)
+        for (int t = 0; t < n; ++t)
+            bonded[t] = bonded_in[t];
     long large = 0;
 #pragma omp simd reduction(| : large)
     for (int t = 0; t < n; ++t) {
@@ -347,6 +362,23 @@ MCAFRAC_INLINE long kinematics_run(const KinArgs& k, const PairConstants& c, con
     return large;
 }
 
+/// Whether the n bytes b[0 .. n) are all nonzero, 8 at a time: a word v has a zero byte exactly
+/// when (v − 0x01…01) & ~v & 0x80…80 ≠ 0.
+MCAFRAC_INLINE bool all_nonzero(const std::uint8_t* b, int n) {
+    constexpr std::uint64_t ones = 0x0101010101010101ull, highs = 0x8080808080808080ull;
+    std::uint64_t zero = 0;
+    int t = 0;
+    for (; t + 8 <= n; t += 8) {
+        std::uint64_t v;
+        std::memcpy(&v, b + t, sizeof v);
+        zero |= (v - ones) & ~v & highs;
+    }
+    bool all = zero == 0;
+    for (; t < n; ++t)
+        all = all && b[t] != 0;
+    return all;
+}
+
 /// Kinematics of a segment. A run goes through a vector loop with the Δφ series; a run in which
 /// some pair needs atan2 (rare: |Δφ| ≥ 1e-2) is done again by the exact per-pair code, which
 /// gives the same values for everything but those pairs' Δl.
@@ -360,11 +392,7 @@ MCAFRAC_INLINE void kinematics_body(const KinArgs& k, const PairSegment& seg, bo
     }
     // Whether the run's pairs are all bonded (the usual case: few pairs break), for this loop
     // and the pair update: `bonded` is then a constant there, which drops selects.
-    const std::uint8_t* __restrict b8 = k.bonded + seg.p0;
-    unsigned all_bonded = 1;
-#pragma omp simd reduction(& : all_bonded)
-    for (int t = 0; t < seg.len; ++t)
-        all_bonded &= b8[t] != 0 ? 1u : 0u;
+    const unsigned all_bonded = all_nonzero(k.bonded + seg.p0, seg.len) ? 1u : 0u;
     k.run_bonded[&seg - k.segments] = static_cast<std::uint8_t>(all_bonded);
     if (periodic) {
         for (long p = seg.p0; p < seg.p0 + seg.len; ++p)
@@ -441,17 +469,22 @@ MCAFRAC_INLINE void update_run(const UpdateArgs& u, const PairSegment& seg, cons
 }
 
 /// A run's update in its two parts: pairs 0 .. c − 1 (a of their i at ai) and c .. len − 1
-/// (at ai2, the next element block); no lambda here: it would not inherit the caller's ISA.
+/// (at ai2, the next element block), or in one loop when the next block's a follow in memory
+/// (adjacent slots of the ring); no lambda here: it would not inherit the caller's ISA.
 template <bool PerPair, bool Record>
 MCAFRAC_INLINE void update_parts(const UpdateArgs& u, const PairSegment& seg, const PairWork& wk,
                                  const double* ai, const double* ai2, const double* aj, int c,
                                  bool all_bonded) {
+    if (ai2 == ai + c)
+        c = seg.len;
     if (all_bonded) {
         update_run<PerPair, Record, true>(u, seg, wk, ai, aj, 0, c);
-        update_run<PerPair, Record, true>(u, seg, wk, ai2, aj, c, seg.len);
+        if (c < seg.len)
+            update_run<PerPair, Record, true>(u, seg, wk, ai2, aj, c, seg.len);
     } else {
         update_run<PerPair, Record, false>(u, seg, wk, ai, aj, 0, c);
-        update_run<PerPair, Record, false>(u, seg, wk, ai2, aj, c, seg.len);
+        if (c < seg.len)
+            update_run<PerPair, Record, false>(u, seg, wk, ai2, aj, c, seg.len);
     }
 }
 
@@ -505,6 +538,39 @@ MCAFRAC_INLINE void update_body(const UpdateArgs& u, const PairSegment& seg, con
         update_parts<true, false>(u, seg, wk, ai, ai2, aj, c, all_bonded);
 }
 
+/// The predictor gather's vector loop over n elements of a run (mean_stress_body); with
+/// Stride > 0, slot k's w is at wx[k] + Stride (cw unused).
+struct PredictorRange {
+    const double* const* wx;
+    const double* const* cw;
+    const double* th;
+    double *th_old, *vol, *dvol, *a, *occ;
+    int n;
+};
+template <long Stride>
+MCAFRAC_INLINE void predictor_range(const PredictorRange& r, const LawConstants& l) {
+    const double* __restrict th = r.th;
+    double* __restrict th_old = r.th_old;
+    double* __restrict vol = r.vol;
+    double* __restrict dvol = r.dvol;
+    double* __restrict a = r.a;
+    double* __restrict occ = r.occ;
+    const double* const* wx = r.wx;
+    const double* const* cw = r.cw;
+#pragma omp simd
+    for (int t = 0; t < r.n; ++t) {
+        double sum = 0.0, o = 0.0;
+#pragma GCC unroll 6
+        for (int k = 0; k < 6; ++k) {
+            sum += wx[k][t] * l.inv_two_g;
+            o += (Stride > 0 ? wx[k] + Stride : cw[k])[t];
+        }
+        ops::predictor_element(sum, o, l, vol[t], dvol[t], a[t]);
+        occ[t] = o;
+        th_old[t] = th[t];
+    }
+}
+
 /// Predictor gather of a segment: ϑ, Δϑ, a, occupancy; θ_old = θ. Returns whether the
 /// segment's occupancy went to the store (always when g.occ is set).
 MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& seg,
@@ -551,47 +617,37 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
     const LawConstants l = g.law[seg.material];
     const int block = seg.e0 / block_elements;
     double unused[block_elements]; // Δϑ when it is not recorded (a segment is in one block)
-    // Sub-ranges [t0, t1) of the run in which no slot's pairs change block (slot k's move to
-    // the next block at element wcross[k]).
-    for (int t0 = 0, t1 = 0; t0 < seg.len; t0 = t1) {
-        t1 = seg.len;
-        for (int k = 0; k < seg.deg; ++k)
-            if (seg.wcross[k] > t0)
-                t1 = std::min(t1, seg.wcross[k]);
-        const long e0 = seg.e0 + t0;
-        const double* __restrict th = g.th + e0;
-        double* __restrict th_old = g.th_old + e0;
-        double* __restrict vol = g.vol + e0;
-        double* __restrict dvol = g.dvol ? g.dvol + e0 : unused;
-        double* __restrict a = wm.at(block).a + (e0 - block * block_elements);
-        double* __restrict occ = g.occ ? g.occ + e0 : occ_tmp + t0;
-        // A face that does not count has w·X = 0 and w = 0 in the work arrays, and adds
-        // +0.0 (0·(1/2G) = +0.0), which changes no sum; so do unused slots, from zeros.
-        const double* __restrict wx[6];
-        const double* __restrict cw[6];
+    // The run's sub-ranges, in which every slot's work values are consecutive. A face that does
+    // not count has w·X = 0 and w = 0 in the work arrays, and adds +0.0 (0·(1/2G) = +0.0),
+    // which changes no sum; so do unused slots, from zeros.
+    const long P = wm.P;
+    double* const a_block = wm.at(block).a - block * block_elements;
+    for (int q = seg.sub0; q < seg.sub0 + seg.nsub; ++q) {
+        const FastPath::SubRange& sr = g.subs[q];
+        const long e0 = seg.e0 + sr.t0;
+        const double* wx[6];
+        const double* cw[6];
+        const bool constant = seg.deg == 6 && P == hex_stride;
         for (int k = 0; k < 6; ++k) {
             if (k >= seg.deg) {
                 wx[k] = cw[k] = zeros;
                 continue;
             }
-            const bool next = t0 >= seg.wcross[k];
-            const PairWork wk = wm.at(block + seg.wblock[k] + (next ? 1 : 0));
-            const int at = next ? seg.wlocal2[k] + (t0 - seg.wcross[k]) : seg.wlocal[k] + t0;
-            wx[k] = wk.wx + at;
-            cw[k] = wk.cw + at;
+            const double* f = wm.pairs(block + sr.dblock[k]) + sr.at[k];
+            wx[k] = f + 2 * P;
+            cw[k] = f + 3 * P;
         }
-#pragma omp simd
-        for (int t = 0; t < t1 - t0; ++t) {
-            double sum = 0.0, o = 0.0;
-#pragma GCC unroll 6
-            for (int k = 0; k < 6; ++k) {
-                sum += wx[k][t] * l.inv_two_g;
-                o += cw[k][t];
-            }
-            ops::predictor_element(sum, o, l, vol[t], dvol[t], a[t]);
-            occ[t] = o;
-            th_old[t] = th[t];
-        }
+        const PredictorRange r{wx,           cw,
+                               g.th + e0,    g.th_old + e0,
+                               g.vol + e0,   g.dvol ? g.dvol + e0 : unused + sr.t0,
+                               a_block + e0, g.occ ? g.occ + e0 : occ_tmp + sr.t0,
+                               sr.n};
+        // With every slot used and the constant stride, w is at wx[k] + hex_stride (one base
+        // register per slot).
+        if (constant)
+            predictor_range<hex_stride>(r, l);
+        else
+            predictor_range<0>(r, l);
     }
     if (g.a)
         std::memcpy(g.a + seg.e0, wm.at(block).a + (seg.e0 - block * block_elements),
@@ -619,9 +675,23 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
 /// the pairs' j (x + (−1·F) = x − F exactly). Each element adds its faces in ascending pair
 /// order (slot order), starting from +0.0: an inactive face's zero terms change no sum (a sum
 /// that starts at +0.0 is never −0.0). Returns the von Mises flags (hot).
-template <int Deg, bool StoreSigma>
-MCAFRAC_INLINE long gather_run(const GatherArgs& g, const double* const* f, const long* m,
-                               const double* sign, long P, int n, long e0, double zz_factor) {
+template <int Deg, bool StoreSigma, int Side = -1, long PC = 0>
+MCAFRAC_INLINE long gather_run(const GatherArgs& g, const double* const* f, const long* m_in,
+                               const double* sign_in, long P_in, int n, long e0, double zz_factor) {
+    // With Side ≥ 0 and PC > 0 (the interior of a hex lattice: hex_side, hex_stride) the
+    // signs, the torque offsets and the stride are constants: every slot then needs one base
+    // register (GCC 12 otherwise keeps the 36 addresses on the stack and reloads them).
+    const long P = PC > 0 ? PC : P_in;
+    double sign_c[6] = {};
+    long m_c[6] = {};
+    if constexpr (Side >= 0)
+        for (int k = 0; k < Deg; ++k) {
+            const bool j = ((Side >> k) & 1) != 0;
+            sign_c[k] = j ? -1.0 : 1.0;
+            m_c[k] = j ? 6 * P : 5 * P;
+        }
+    const double* sign = Side >= 0 ? sign_c : sign_in;
+    const long* m = Side >= 0 ? m_c : m_in;
     const long P2 = 2 * P, P3 = 3 * P, P4 = 4 * P;
     double* __restrict fx = g.fx + e0;
     double* __restrict fy = g.fy + e0;
@@ -718,29 +788,33 @@ MCAFRAC_INLINE bool tensors_forces_body(const GatherArgs& g, const ElementSegmen
         }
         return hot != 0;
     }
-    // A run: slot k of element e0 + t is pair base[k] + t, in one loop over sub-ranges
-    // [t0, t1) in which no slot's pairs change block (slot k's move to the next block at
-    // wcross[k]).
+    // A run: slot k of element e0 + t is pair base[k] + t, in one loop over its sub-ranges, in
+    // which every slot's work values are consecutive.
     const int block = seg.e0 / block_elements;
     const double zz_factor = g.law[seg.material].zz_factor;
-    for (int t0 = 0, t1 = 0; t0 < seg.len; t0 = t1) {
-        t1 = seg.len;
-        for (int k = 0; k < seg.deg; ++k)
-            if (seg.wcross[k] > t0)
-                t1 = std::min(t1, seg.wcross[k]);
+    const long P = wm.P;
+    // The interior of a hex lattice: signs, torque offsets and stride are constants.
+    const bool hex = seg.deg == 6 && seg.side == hex_side && P == hex_stride;
+    long m[6];
+    double sign[6];
+    for (int k = 0; k < seg.deg; ++k) {
+        const bool j = (seg.side >> k) & 1u;
+        m[k] = (j ? 6 : 5) * P; // the torque of j (mj) or of i (mi), from fx
+        sign[k] = j ? -1.0 : 1.0;
+    }
+    for (int q = seg.sub0; q < seg.sub0 + seg.nsub; ++q) {
+        const FastPath::SubRange& sr = g.subs[q];
         const double* f[6];
-        long m[6];
-        double sign[6];
-        for (int k = 0; k < seg.deg; ++k) {
-            const bool next = t0 >= seg.wcross[k];
-            const PairWork wk = wm.at(block + seg.wblock[k] + (next ? 1 : 0));
-            const int at = next ? seg.wlocal2[k] + (t0 - seg.wcross[k]) : seg.wlocal[k] + t0;
-            const bool j = (seg.side >> k) & 1u;
-            f[k] = wk.fx + at;
-            m[k] = (j ? wk.mj : wk.mi) - wk.fx;
-            sign[k] = j ? -1.0 : 1.0;
-        }
-        hot |= gather_degree(g, seg.deg, f, m, sign, wm.P, t1 - t0, seg.e0 + t0, zz_factor);
+        for (int k = 0; k < seg.deg; ++k)
+            f[k] = wm.pairs(block + sr.dblock[k]) + sr.at[k];
+        const long e0 = seg.e0 + sr.t0;
+        if (hex)
+            hot |= g.sxx ? gather_run<6, true, hex_side, hex_stride>(g, f, m, sign, P, sr.n, e0,
+                                                                     zz_factor)
+                         : gather_run<6, false, hex_side, hex_stride>(g, f, m, sign, P, sr.n, e0,
+                                                                      zz_factor);
+        else
+            hot |= gather_degree(g, seg.deg, f, m, sign, P, sr.n, e0, zz_factor);
     }
     return hot != 0;
 }
@@ -991,10 +1065,13 @@ void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
         work_p_ = std::max(work_p_, offset);
     }
     work_p_ = (work_p_ + 7) / 8 * 8; // 64-byte multiples
+    if (work_p_ <= hex_stride)
+        work_p_ = hex_stride; // the kernels' constant stride (hex_stride)
     run_bonded_.assign(pair_segments_.size(), 0);
     // Element runs: consecutive elements of one block and one material whose slots continue by
     // one pair.
     element_segments_.clear();
+    sub_ranges_.clear();
     element_block_.assign(static_cast<std::size_t>(blocks_) + 1, 0);
     run_elements_ = 0;
     auto degree = [&](int e) { return adj_begin_[e + 1] - adj_begin_[e]; };
@@ -1043,18 +1120,32 @@ void FastPath::build_segments(const ElementStore& el, const PairStore& pr) {
                 const std::uint32_t code = adj_[adj_begin_[e] + k];
                 s.base[k] = static_cast<int>(code >> 1);
                 s.side = static_cast<std::uint8_t>(s.side | ((code & 1u) << k));
-                s.wblock[k] = pair_block(code) - e / block_elements;
-                s.wlocal[k] = pair_local_[code >> 1];
-                s.wcross[k] = len;
-                for (int t = 1; t < len; ++t) {
-                    const std::uint32_t c = adj_[adj_begin_[e + t] + k];
-                    if (pair_block(c) != pair_block(code)) {
-                        s.wcross[k] = t;
-                        s.wlocal2[k] = pair_local_[c >> 1];
-                        break;
-                    }
-                }
             }
+            // Sub-ranges: cut where some slot's pairs move to the next block's work arrays.
+            s.sub0 = static_cast<int>(sub_ranges_.size());
+            for (int t0 = 0; t0 < len;) {
+                SubRange r;
+                r.t0 = t0;
+                int t1 = t0 + 1;
+                auto code_at = [&](int t, int k) { return adj_[adj_begin_[e + t] + k]; };
+                while (t1 < len) {
+                    bool same = true;
+                    for (int k = 0; k < deg; ++k)
+                        same = same && pair_block(code_at(t1, k)) == pair_block(code_at(t0, k));
+                    if (!same)
+                        break;
+                    ++t1;
+                }
+                r.n = t1 - t0;
+                for (int k = 0; k < deg; ++k) {
+                    const std::uint32_t code = code_at(t0, k);
+                    r.dblock[k] = pair_block(code) - e / block_elements;
+                    r.at[k] = pair_local_[code >> 1];
+                }
+                sub_ranges_.push_back(r);
+                t0 = t1;
+            }
+            s.nsub = static_cast<int>(sub_ranges_.size()) - s.sub0;
             element_segments_.push_back(s);
             run_elements_ += static_cast<std::size_t>(len);
         } else if (!element_segments_.empty() && element_segments_.back().deg < 0 &&
@@ -1125,6 +1216,7 @@ std::size_t FastPath::memory_bytes() const {
                     work_e_.capacity() * sizeof(double) +
                     pair_segments_.capacity() * sizeof(PairSegment) +
                     element_segments_.capacity() * sizeof(ElementSegment) +
+                    sub_ranges_.capacity() * sizeof(SubRange) +
                     (indexed_pairs_.capacity() + pair_block_.capacity() +
                      element_block_.capacity() + pair_local_.capacity() + block_slot_.capacity() +
                      ix_begin_.capacity() + ix_law_.capacity()) *
@@ -1228,6 +1320,7 @@ FastPath::GatherArgs FastPath::gather_args(const Model& model, const FractureRul
     g.ix_begin = ix_begin_.data();
     g.ix_face = ix_face_.data();
     g.ix_law = ix_law_.data();
+    g.subs = sub_ranges_.data();
     g.th = el.theta.data();
     g.th_old = el.theta_old.data();
     g.vol = el.vol.data();

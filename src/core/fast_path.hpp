@@ -183,20 +183,27 @@ public:
         double eta = 0;
     };
     /// A range of elements: a run (slot k of element e0 + t is pair base[k] + t, e is j in it
-    /// when bit k of `side` is set, slots k ≥ deg unused; the pair's work values are at index
-    /// wlocal[k] + t of the work arrays of block e0/block + wblock[k] for t < wcross[k], at
-    /// wlocal2[k] + t − wcross[k] of the next block's from there) or indexed (CSR adjacency). When
-    /// mass_uniform, all its elements have 1/m = inv_mass, 1/J = inv_inertia.
+    /// when bit k of `side` is set, slots k ≥ deg unused; its elements are cut into the
+    /// sub-ranges sub_ranges_[sub0 .. sub0 + nsub), in which every slot's work values are
+    /// consecutive) or indexed (CSR adjacency). When mass_uniform, all its elements have
+    /// 1/m = inv_mass, 1/J = inv_inertia.
     struct ElementSegment {
         int e0 = 0, len = 0;
         int deg = -1; ///< −1: indexed
         int material = 0;
         std::uint8_t side = 0;
         int base[6] = {};
-        int wblock[6] = {}, wlocal[6] = {}, wcross[6] = {}, wlocal2[6] = {};
+        int sub0 = 0, nsub = 0;
         bool mass_uniform = false;
         double inv_mass = 0, inv_inertia = 0;
         int ix = 0; ///< indexed: its first element's entry in ix_begin_, ix_law_
+    };
+    /// Elements t0 .. t0 + n − 1 of an element run: the work values of slot k of element t0 + t
+    /// are at index at[k] + t of the work arrays of block e0/block + dblock[k].
+    struct SubRange {
+        int t0 = 0, n = 0;
+        int dblock[6] = {};
+        int at[6] = {};
     };
     /// A face of an element of an indexed segment: the block of its pair's work values and
     /// (offset in them << 1) | (1 if the element is the pair's j).
@@ -226,6 +233,7 @@ private:
     // block b owns pair_segments_[pair_block_[b] .. pair_block_[b+1]) and likewise elements.
     std::vector<PairSegment> pair_segments_;
     std::vector<ElementSegment> element_segments_;
+    std::vector<SubRange> sub_ranges_;     ///< of the element runs, in order
     std::vector<int> indexed_pairs_;       ///< the pairs of indexed segments, by block
     std::vector<std::uint8_t> run_bonded_; ///< per pair segment: all its pairs bonded (this step)
     /// The elements of indexed element segments, in order: faces (CSR) and materials.

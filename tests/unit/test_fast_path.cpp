@@ -451,7 +451,7 @@ TEST(StructuredLayout, EveryVectorIsaBitIdentical) {
 
 #ifdef _OPENMP
 TEST(StructuredLayout, FusedSweepOnThreadsWithRegions) {
-    // A punch of about 9,000 elements (35 blocks of the sweep, so 2 threads cut it into 4
+    // A punch of about 9,000 elements (24 blocks of the sweep, so 2 threads cut it into 3
     // regions whose boundary blocks are done after the sweep), threads from 0 elements up,
     // pulled fast enough to break bonds; 1 and 2 threads and the phase-by-phase loops agree bit
     // for bit, and with the reference path.
@@ -480,6 +480,28 @@ TEST(StructuredLayout, FusedSweepOnThreadsWithRegions) {
     expect_bit_identical(runs[0], runs[3]);
     expect_bit_identical(runs[0], runs[4]);
     expect_bit_identical(runs[0], runs[5]);
+}
+
+TEST(StructuredLayout, RowsLongerThanBlocksBitIdentical) {
+    // A wide, shallow punch whose rows (1,000 elements) span several blocks of the sweep: a
+    // pair's i lies up to 3 blocks behind its j, slots move to the next block's work arrays
+    // inside element runs (several sub-ranges per run), and the ring of work arrays wraps inside
+    // runs. Fused on 1 and 2 threads (2 regions), phase by phase and the reference agree bit for
+    // bit, past the first breaks.
+    std::vector<Simulation> runs;
+    for (const int variant : {0, 1, 2, 3}) {
+        Simulation sim =
+            punch(1e-3, 1.0, 10e-3, variant == 3 ? StepPath::reference : StepPath::fast);
+        sim.set_threads(variant == 1 ? 2 : 1);
+        sim.set_parallel_threshold(0);
+        sim.set_fused(variant != 2);
+        sim.set_record_work(variant != 1);
+        run(sim, 300);
+        runs.push_back(std::move(sim));
+    }
+    EXPECT_GT(runs[0].broken_pairs(), 0);
+    for (int v = 1; v < 4; ++v)
+        expect_bit_identical(runs[0], runs[v]);
 }
 
 TEST(FastPath, OneThreadByDefault) {
