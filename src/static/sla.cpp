@@ -35,6 +35,9 @@ private:
 Sla::Sla(const Simulation& sim, SlaOptions opt)
     : opt_(std::move(opt)), model_(sim), free_(model_), solver_(opt_.solver) {
     interface_ = sim.pr.interface;
+    for (std::size_t p = 0; p < interface_.size(); ++p)
+        if (interface_[p])
+            interface_list_.push_back(int(p));
     // Regularisation relative to the stiffness of a bond between two elements of material 0.
     reg_ = bond_stiffness(model_.model(), opt_.regularization);
     // The deferred checks beside the solves with two threads or more (docs/quasi_static.md
@@ -57,6 +60,7 @@ Sla::~Sla() {
 
 void Sla::set_zone(std::vector<std::uint8_t> zone, std::vector<std::uint8_t> inner_zone) {
     wait_check(); // it reads the zone's condensation
+    check_xf_ = {}; // a batch of full vectors: not held through the new factorisation
     warned_ = ~std::size_t(0);
     gcr_.open = false;
     cond_.reset(); // its factor first: the new one may be large
@@ -67,6 +71,7 @@ void Sla::set_zone(std::vector<std::uint8_t> zone, std::vector<std::uint8_t> inn
     opt_.inner_zone = std::move(inner_zone);
     if (opt_.zone.empty()) {
         variable_.clear();
+        variable_list_.clear();
         zone_count_ = 0;
         refactorize();
     } else {
@@ -103,15 +108,13 @@ std::vector<double> Sla::driven_unit() const {
 }
 
 void Sla::setup_zone() {
-    const std::size_t n = model_.elements(), m = model_.pairs();
+    const std::size_t n = model_.elements();
     std::vector<std::uint8_t> zone = opt_.zone;
     zone.resize(n, 0);
     for (const int e : opt_.driven_elements) // the reaction is evaluated on the zone
         zone[e] = 1;
     zone_count_ = std::size_t(std::count(zone.begin(), zone.end(), 1));
-    variable_.assign(m, 0);
-    for (std::size_t p = 0; p < m; ++p)
-        variable_[p] = zone[model_.pair_i(p)] && zone[model_.pair_j(p)];
+    set_variable(zone);
     const std::vector<std::uint8_t> t_el = with_rings(zone);
     tdofs_ = FreeDofs(model_, t_el);
     op_region_ = model_.make_region(t_el);
@@ -163,11 +166,27 @@ void Sla::swap_level(Level& other) {
     std::swap(d0_, other.d0);
     std::swap(b0_t_, other.b0_t);
     std::swap(variable_, other.variable);
+    std::swap(variable_list_, other.variable_list);
     std::swap(zone_count_, other.zone_count);
 }
 
 const std::vector<std::uint8_t>& Sla::zone_pairs() const {
     return outer_.cond ? outer_.variable : variable_;
+}
+
+const std::vector<int>& Sla::zone_pair_list() const {
+    return outer_.cond ? outer_.variable_list : variable_list_;
+}
+
+void Sla::set_variable(const std::vector<std::uint8_t>& el) {
+    const std::size_t m = model_.pairs();
+    variable_.assign(m, 0);
+    variable_list_.clear();
+    for (std::size_t p = 0; p < m; ++p) {
+        variable_[p] = el[model_.pair_i(p)] && el[model_.pair_j(p)];
+        if (variable_[p])
+            variable_list_.push_back(int(p));
+    }
 }
 
 std::vector<std::uint8_t> Sla::with_rings(std::vector<std::uint8_t> t_el) const {
@@ -199,7 +218,7 @@ void Sla::setup_inner() {
     // the zone: its matrix S' = d0_ + K_TT(now) and right-hand side b̃_T(now) are those of a
     // linear system like any other, and the inner zone's pairs alone change it from now on
     // (docs/quasi_static.md §4.3).
-    const std::size_t n = model_.elements(), m = model_.pairs();
+    const std::size_t n = model_.elements();
     std::vector<std::uint8_t> inner = opt_.inner_zone;
     inner.resize(n, 0);
     std::vector<std::uint8_t> zone(n, 0); // the zone's elements: those of its state region
@@ -242,9 +261,7 @@ void Sla::setup_inner() {
     op_region_ = model_.make_region(t_el);
     state_region_ = model_.make_region(inner);
     zone_count_ = count;
-    variable_.assign(m, 0);
-    for (std::size_t p = 0; p < m; ++p)
-        variable_[p] = inner[model_.pair_i(p)] && inner[model_.pair_j(p)];
+    set_variable(inner);
     for (std::int64_t k = 0; k < n2; ++k)
         if (outer_.tdofs.global[cond_->t_free()[k]] != tdofs_.global[k])
             throw std::logic_error("qs::Sla: inner T numbering mismatch");
@@ -273,6 +290,9 @@ void Sla::change_face(std::size_t p, Face f, bool unbond) {
     std::vector<RankOne> old_terms, new_terms;
     gcr_.open = false; // the operator changes
     change_face_terms(model_, p, f, unbond, new_terms, old_terms);
+    if (const auto at = std::lower_bound(changed_faces_.begin(), changed_faces_.end(), int(p));
+        at == changed_faces_.end() || *at != int(p))
+        changed_faces_.insert(at, int(p));
     if (check_model_)
         face_log_.push_back({p, f, std::int8_t(model_.slip_sign(p)), unbond});
     const SolverStats& st = solver_.stats();
@@ -528,10 +548,12 @@ void Sla::linear_solve(bool tight) {
 }
 
 void Sla::prepare_friction() {
+    // Every face starts as stick (bonded) or open, and only change_face changes it: the sliding
+    // faces are among changed_faces_ (ascending, as a scan of all pairs would find them).
     std::vector<int> slip;
-    for (std::size_t p = 0; p < model_.pairs(); ++p)
-        if (model_.face(p) == Face::slip)
-            slip.push_back(int(p));
+    for (const int p : changed_faces_)
+        if (model_.face(std::size_t(p)) == Face::slip)
+            slip.push_back(p);
     if (slip == slip_faces_) // the region of these faces is built (none is needed for none)
         return;
     slip_faces_ = std::move(slip);
@@ -590,7 +612,12 @@ void Sla::reactions(const Region* r) {
     // that it does not depend on when the deferred check runs; the support's from the full
     // state only.
     const int comp = static_cast<int>(opt_.driven);
-    std::vector<double> f(r ? model_.dofs() : 0, 0.0);
+    // With a region only its E1 entries are written (zeroed first) and read: the work vector is
+    // kept between calls.
+    std::vector<double> full;
+    std::vector<double>& f = r ? react_f_ : full;
+    if (r && f.size() != model_.dofs())
+        f.assign(model_.dofs(), 0.0);
     model_.internal_forces(state_, f, r);
     force_ = 0;
     for (const int e : opt_.driven_elements)
@@ -617,10 +644,12 @@ void Sla::finish_zone_solve() {
         model_.evaluate(u_, state_, &region);
         model_.element_tensors(state_, tensors_, &region);
         // An open face of the zone outside the inner zone that closes: the inner zone grows.
-        for (std::size_t p = 0; p < model_.pairs(); ++p)
-            if (zone_level->variable[p] && !variable_[p] && !model_.bonded(p) &&
-                model_.face(p) == Face::open && state_.sigma[p] < 0.0)
+        for (const int q : zone_level->variable_list) {
+            const std::size_t p = std::size_t(q);
+            if (!variable_[p] && !model_.bonded(p) && model_.face(p) == Face::open &&
+                state_.sigma[p] < 0.0)
                 throw ZoneTooSmall(p, true, "an open face outside the inner zone closes");
+        }
     } else {
         for (std::int64_t k = 0; k < t1.size(); ++k)
             x1[k] = u_[t1.global[k]];
@@ -665,7 +694,7 @@ Sla::Checked Sla::run_checks(std::vector<Pending> batch, const std::vector<std::
     std::vector<const std::vector<double>*> xs;
     for (const Pending& q : batch)
         xs.push_back(&q.x);
-    std::vector<std::vector<double>> xf;
+    std::vector<std::vector<double>>& xf = check_xf_; // one check at a time
     c1->expand(xs, xf); // one back substitution for all
     // Each solution on the faces it was solved with: the changes since the previous one are
     // replayed on check_model_ (the pairs outside the zone never change, but the tensors of the
@@ -800,9 +829,12 @@ std::vector<std::pair<long, double>> Sla::take_checked_supports() {
 Sla::ActiveSet Sla::judge_active_set(int round) const {
     // Contact active set (docs/quasi_static.md §3.2): a face is closed while its law stress is
     // compressive; a closed face sticks while |τ| ≤ μ|σ|, else it slides frictionless.
+    // With a zone only its pairs may change (variable_list_, ascending as the scan of all pairs).
     ActiveSet as;
-    for (std::size_t p = 0; p < model_.pairs(); ++p) {
-        if (model_.bonded(p) || (cond_ && !variable_[p]))
+    const std::size_t count = cond_ ? variable_list_.size() : model_.pairs();
+    for (std::size_t q = 0; q < count; ++q) {
+        const std::size_t p = cond_ ? std::size_t(variable_list_[q]) : q;
+        if (model_.bonded(p))
             continue;
         const double s = state_.sigma[p], t = state_.tau[p];
         const Face cur = model_.face(p);
@@ -907,18 +939,20 @@ double Sla::critical(std::vector<std::size_t>& pairs) {
     {
         const ScopeTimer timer(times_.criteria);
         // The pairs of the zone (all without one); those outside are compared by check().
-        const std::vector<std::uint8_t>* zone = cond_ ? &zone_pairs() : nullptr;
-        std::vector<double> f(model_.pairs(), 0.0);
-        for (std::size_t p = 0; p < model_.pairs(); ++p) {
-            if (!model_.bonded(p) || (opt_.rule.interface_only && !interface_[p]) ||
-                (zone && !(*zone)[p]))
+        // (zone_pair_list(): the zone's pairs, ascending as the scan of all pairs).
+        const std::vector<int>* zone = cond_ ? &zone_pair_list() : nullptr;
+        const std::size_t count = zone ? zone->size() : model_.pairs();
+        std::vector<std::pair<std::size_t, double>> f; // the evaluated pairs (others: 0)
+        for (std::size_t q = 0; q < count; ++q) {
+            const std::size_t p = zone ? std::size_t((*zone)[q]) : q;
+            if (!model_.bonded(p) || (opt_.rule.interface_only && !interface_[p]))
                 continue;
-            f[p] = failure_index(p);
-            fmax = std::max(fmax, f[p]);
+            f.push_back({p, failure_index(p)});
+            fmax = std::max(fmax, f.back().second);
         }
         if (fmax > 0.0)
-            for (std::size_t p = 0; p < model_.pairs(); ++p)
-                if (f[p] >= fmax * (1.0 - opt_.tie)) {
+            for (const auto& [p, fp] : f)
+                if (fp >= fmax * (1.0 - opt_.tie)) {
                     if (cond_ && !variable_[p]) // in the zone, outside the inner zone
                         throw ZoneTooSmall(p, true,
                                            "a pair outside the inner zone is the next to break");
@@ -980,7 +1014,11 @@ void Sla::break_pairs(const std::vector<std::size_t>& pairs) {
 }
 
 bool Sla::interface_open() const {
-    return qs::interface_open(model_, interface_);
+    // qs::interface_open on the interface pairs only.
+    for (const int p : interface_list_)
+        if (model_.bonded(std::size_t(p)) || model_.face(std::size_t(p)) != Face::open)
+            return false;
+    return !interface_list_.empty();
 }
 
 } // namespace mcafrac::qs

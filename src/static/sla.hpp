@@ -196,6 +196,10 @@ private:
     void swap_level(Level& other);
     /// Pairs that may change state in the zone (the zone's level, also with an inner zone).
     const std::vector<std::uint8_t>& zone_pairs() const;
+    /// The same pairs as an ascending list (the zone's level).
+    const std::vector<int>& zone_pair_list() const;
+    /// variable_ and variable_list_ for the elements flagged in `el` (pairs with both in it).
+    void set_variable(const std::vector<std::uint8_t>& el);
     /// The zone's condensation (that of the zone's level, also with an inner zone).
     const std::unique_ptr<Condensation>& zone_cond() const {
         return outer_.cond ? outer_.cond : cond_;
@@ -295,6 +299,7 @@ private:
         SparseUpper d0;
         std::vector<double> b0_t;
         std::vector<std::uint8_t> variable;
+        std::vector<int> variable_list;
         std::size_t zone_count = 0;
     };
     Level outer_;
@@ -365,6 +370,15 @@ private:
     std::size_t warned_ = ~std::size_t(0); ///< a pair of a Checked::warn_pair, for critical()
     long solutions_ = 0;
     std::vector<std::uint8_t> variable_; ///< per pair: may change state (both elements in zone)
+    std::vector<int> variable_list_;     ///< the pairs of variable_, ascending
+    std::vector<int> interface_list_;    ///< the interface pairs, ascending
+    /// Pairs whose face this Sla has changed (ascending): the only ones that can slide, so
+    /// prepare_friction looks for the sliding faces among them instead of all pairs.
+    std::vector<int> changed_faces_;
+    std::vector<double> react_f_; ///< work vector of reactions() with a region (per DOF)
+    /// The full solutions of the batch being checked (run_checks; one check at a time), kept so
+    /// that a check does not allocate (and fault in) a batch of full vectors each time.
+    std::vector<std::vector<double>> check_xf_;
     std::size_t zone_count_ = 0;
     std::unique_ptr<Condensation> cond_;
     FreeDofs tdofs_;                  ///< T numbering per global DOF

@@ -635,8 +635,15 @@ struct Condensation::Impl {
     std::vector<std::int64_t> gamma_t; ///< position − nr → T index (the Γ DOFs)
     std::vector<double> z;             ///< L⁻¹ P b_P, by position
     std::vector<double> lgg;           ///< L_ΓΓ, dense column-major ng × ng (lower)
+    /// expand()'s right-hand sides, solutions and CHOLMOD's workspaces, kept between calls (a
+    /// batch of the zone's full vectors: allocating them afresh faulted in hundreds of MB per
+    /// batch at 0.25 mm).
+    cholmod_dense *V = nullptr, *W = nullptr, *Y = nullptr, *E = nullptr;
     Impl() { cholmod_l_start(&c); }
     ~Impl() {
+        for (cholmod_dense** d : {&V, &W, &Y, &E})
+            if (*d)
+                cholmod_l_free_dense(d, &c);
         if (L)
             cholmod_l_free_factor(&L, &c);
         cholmod_l_finish(&c);
@@ -848,12 +855,19 @@ void Condensation::expand(const std::vector<const std::vector<double>*>& xts,
     const auto t0 = std::chrono::steady_clock::now();
     const std::int64_t np = im.np, nr = im.nr, ng = np - nr, nt = t_size();
     const std::size_t ncol = xts.size();
-    x_free.assign(ncol, {});
+    x_free.resize(ncol); // the vectors' storage is reused
     if (ncol == 0)
         return;
-    // V = [z_R; L_ΓΓᵀ x_Γ] per column; Lᵀ W = V gives W_Γ = x_Γ and
+    // V = [z_R; L_ΓΓᵀ x_Γ] per column (every entry written); Lᵀ W = V gives W_Γ = x_Γ and
     // W_R = L_RR⁻ᵀ (z_R − L_ΓRᵀ x_Γ).
-    cholmod_dense* V = cholmod_l_zeros(std::size_t(np), ncol, CHOLMOD_REAL, &c);
+    if (!im.V || im.V->nrow != std::size_t(np) || im.V->ncol != ncol) {
+        if (im.V)
+            cholmod_l_free_dense(&im.V, &c);
+        im.V = cholmod_l_allocate_dense(std::size_t(np), ncol, std::size_t(np), CHOLMOD_REAL, &c);
+        if (!im.V)
+            throw std::runtime_error("CHOLMOD allocation failed");
+    }
+    cholmod_dense* V = im.V;
     for (std::size_t col = 0; col < ncol; ++col) {
         const std::vector<double>& xt = *xts[col];
         double* v = static_cast<double*>(V->x) + col * std::size_t(np);
@@ -866,13 +880,13 @@ void Condensation::expand(const std::vector<const std::vector<double>*>& xts,
             v[nr + j] = sum;
         }
     }
-    cholmod_dense* W = nullptr;
     {
         const BlasThreads threads(threads_);
-        W = cholmod_l_solve(CHOLMOD_Lt, im.L, V, &c);
+        // cholmod_l_solve with W and the workspaces reused (reallocated when the size changes).
+        if (!cholmod_l_solve2(CHOLMOD_Lt, im.L, V, nullptr, &im.W, nullptr, &im.Y, &im.E, &c))
+            throw std::runtime_error("CHOLMOD solve failed");
     }
-    if (!W)
-        throw std::runtime_error("CHOLMOD solve failed");
+    const cholmod_dense* W = im.W;
     for (std::size_t col = 0; col < ncol; ++col) {
         const double* w = static_cast<const double*>(W->x) + col * std::size_t(np);
         std::vector<double>& xf = x_free[col];
@@ -883,8 +897,6 @@ void Condensation::expand(const std::vector<const std::vector<double>*>& xts,
         for (std::int64_t q = 0; q < nt; ++q) // the T solution itself (W_Γ equals it to round-off)
             xf[t_free_[q]] = xt[q];
     }
-    cholmod_l_free_dense(&W, &c);
-    cholmod_l_free_dense(&V, &c);
     expand_s_ += seconds_since(t0);
     expansions_ += long(ncol);
 }

@@ -197,34 +197,34 @@ void StaticModel::element_tensors(const LinearState& s, std::vector<Stress>& out
 }
 
 Region StaticModel::make_region(const std::vector<std::uint8_t>& core) const {
+    // Sorted, duplicate-free lists built from the region's own entries (no pass over every pair
+    // or element beyond reading `core`: a region of a few sliding faces is rebuilt per round).
     Region r;
-    std::vector<std::uint8_t> pair_flag(m_, 0), el_flag(n_, 0);
+    auto sort_unique = [](std::vector<int>& v) {
+        std::sort(v.begin(), v.end());
+        v.erase(std::unique(v.begin(), v.end()), v.end());
+    };
     auto incident_pairs = [&](const std::vector<int>& els, std::vector<int>& out) {
-        std::fill(pair_flag.begin(), pair_flag.end(), 0);
         for (const int e : els)
-            for (const int* it = incident_begin(e); it != incident_end(e); ++it)
-                pair_flag[*it] = 1;
-        for (std::size_t p = 0; p < m_; ++p)
-            if (pair_flag[p])
-                out.push_back(int(p));
+            out.insert(out.end(), incident_begin(e), incident_end(e));
+        sort_unique(out);
     };
     auto endpoints = [&](const std::vector<int>& prs, std::vector<int>& out) {
-        std::fill(el_flag.begin(), el_flag.end(), 0);
-        for (const int p : prs)
-            el_flag[i_[p]] = el_flag[j_[p]] = 1;
-        for (std::size_t e = 0; e < n_; ++e)
-            if (el_flag[e])
-                out.push_back(int(e));
+        out.reserve(2 * prs.size());
+        for (const int p : prs) {
+            out.push_back(i_[p]);
+            out.push_back(j_[p]);
+        }
+        sort_unique(out);
     };
     for (std::size_t e = 0; e < n_; ++e)
         if (core[e])
             r.core.push_back(int(e));
     incident_pairs(r.core, r.pairs);
     endpoints(r.pairs, r.elements);
-    for (const int e : r.core) // an isolated core element has no pair but is its own endpoint
-        if (!el_flag[e])
-            r.elements.push_back(e);
-    std::sort(r.elements.begin(), r.elements.end());
+    // An isolated core element has no pair but is its own endpoint.
+    r.elements.insert(r.elements.end(), r.core.begin(), r.core.end());
+    sort_unique(r.elements);
     incident_pairs(r.elements, r.kin_pairs);
     endpoints(r.kin_pairs, r.touched);
     return r;
