@@ -412,6 +412,25 @@ void Sla::linear_solve(bool tight) {
     std::vector<std::uint8_t> in_set(g.subset ? std::size_t(nf) : 0, 0);
     for (const std::int64_t k : cset)
         in_set[k] = 1;
+    // With subset solves the vectors of the iteration (r, the images q = r + F p, the preimages
+    // w) are zero outside cset: r₀ = b − (F M⁻¹b + b) is exactly zero off the rows of F, and
+    // F writes its rows only. Their arithmetic (orthogonalisation, updates, norms) is done on
+    // cset (ascending): the entries left out are exact zeros, so the sums are the same, bit for
+    // bit, at O(cset) instead of O(T) per step (docs/quasi_static.md §3.2). The loops over the
+    // whole vector stay for b, for the full solution and after a failed confirmation.
+    auto each = [&](auto&& f) {
+        if (g.subset)
+            for (const std::int64_t k : cset)
+                f(k);
+        else
+            for (std::int64_t k = 0; k < nf; ++k)
+                f(k);
+    };
+    auto idot = [&](const std::vector<double>& u, const std::vector<double>& v) {
+        double sum = 0;
+        each([&](std::int64_t k) { sum += u[k] * v[k]; });
+        return sum;
+    };
     std::vector<std::int64_t> bset;
     auto subset_of = [&](const std::vector<double>& rhs) -> const std::vector<std::int64_t>& {
         bset = cset;
@@ -420,41 +439,46 @@ void Sla::linear_solve(bool tight) {
                 bset.push_back(k);
         return bset;
     };
-    // q = A p for p = M⁻¹ rhs.
-    auto image = [&](const std::vector<double>& pv, const std::vector<double>& rhs) {
+    // q = A p for p = M⁻¹ rhs (`dense`: rhs = b, not zero outside cset).
+    auto image = [&](const std::vector<double>& pv, const std::vector<double>& rhs, bool dense) {
         if (g.full_op) {
             op(pv, q);
             return;
         }
         friction(pv, q);
-        for (std::int64_t k = 0; k < nf; ++k)
-            q[k] += rhs[k];
+        if (dense) {
+            for (std::int64_t k = 0; k < nf; ++k)
+                q[k] += rhs[k];
+            return;
+        }
+        each([&](std::int64_t k) { q[k] += rhs[k]; });
     };
     // Adds direction p = M⁻¹ w (p moved in, or with subset solves w; its image in q); updates x
     // (or s) and r.
     auto add_direction = [&](std::vector<double>&& pv) {
         std::vector<std::vector<double>>& D = g.subset ? W : P;
-        const double norm0 = std::sqrt(dot(q, q));
+        const double norm0 = std::sqrt(idot(q, q));
         for (std::size_t i = 0; i < Q.size(); ++i) {
-            const double h = dot(q, Q[i]);
-            for (std::int64_t k = 0; k < nf; ++k) {
-                q[k] -= h * Q[i][k];
-                pv[k] -= h * D[i][k];
-            }
+            const double h = idot(q, Q[i]);
+            const std::vector<double>&qi = Q[i], &di = D[i];
+            each([&](std::int64_t k) {
+                q[k] -= h * qi[k];
+                pv[k] -= h * di[k];
+            });
         }
-        const double norm = std::sqrt(dot(q, q));
+        const double norm = std::sqrt(idot(q, q));
         if (!(norm > 1e-10 * norm0))
             return;
-        for (std::int64_t k = 0; k < nf; ++k) {
+        each([&](std::int64_t k) {
             q[k] /= norm;
             pv[k] /= norm;
-        }
-        const double alpha = dot(q, r);
+        });
+        const double alpha = idot(q, r);
         std::vector<double>& target = g.subset ? g.s : x;
-        for (std::int64_t k = 0; k < nf; ++k) {
+        each([&](std::int64_t k) {
             target[k] += alpha * pv[k];
             r[k] -= alpha * q[k];
-        }
+        });
         if (g.subset)
             g.x_valid = false;
         D.push_back(std::move(pv));
@@ -486,17 +510,17 @@ void Sla::linear_solve(bool tight) {
         }
         return ok;
     };
-    auto done = [&] { return std::sqrt(dot(r, r)) <= tol && (!tight || confirm()); };
+    auto done = [&] { return std::sqrt(idot(r, r)) <= tol && (!tight || confirm()); };
     std::vector<double> z, rhs;
     if (!resume) {
         if (g.subset) {
             solver_.solve_subset(b, subset_of(b), z);
-            image(z, b);
+            image(z, b, true);
             g.s = b;
             g.x_valid = false;
         } else {
             solver_.solve(b, x);
-            image(x, b);
+            image(x, b, true);
         }
         for (std::int64_t k = 0; k < nf; ++k)
             r[k] = b[k] - q[k];
@@ -505,12 +529,12 @@ void Sla::linear_solve(bool tight) {
     while (!converged && g.iterations < opt_.max_refinement_iterations) {
         rhs = r;
         if (g.subset) {
-            solver_.solve_subset(rhs, subset_of(rhs), z);
-            image(z, rhs);
+            solver_.solve_subset(rhs, cset, z); // = subset_of(rhs): r is zero outside cset
+            image(z, rhs, false);
             add_direction(std::move(rhs));
         } else {
             solver_.solve(rhs, z);
-            image(z, rhs);
+            image(z, rhs, false);
             add_direction(std::move(z));
         }
         z = {};
