@@ -25,6 +25,7 @@ Stress axpy(const Stress& a, double t, const Stress& b) {
 IncrementalPath::IncrementalPath(const Simulation& sim, IncrementalOptions opt)
     : opt_(std::move(opt)), model_(sim), free_(model_), solver_(opt_.solver) {
     interface_ = sim.pr.interface;
+    interface_list_ = flagged_pairs(interface_);
     const Model& md = model_.model();
     bond_stiffness_ = bond_stiffness(md);
     reg_ = bond_stiffness(md, opt_.regularization);
@@ -439,7 +440,7 @@ bool IncrementalPath::release_fragment(const Fragments& f, const std::vector<dou
 }
 
 bool IncrementalPath::interface_open() const {
-    return qs::interface_open(model_, interface_);
+    return qs::interface_open(model_, interface_list_);
 }
 
 PathSegment IncrementalPath::advance(double u_limit) {

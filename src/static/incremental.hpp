@@ -170,8 +170,9 @@ private:
     CholmodSolver solver_;
     double reg_ = 0;
     std::vector<std::uint8_t> interface_;
-    std::vector<double> u1_;     ///< unit driven displacement (per DOF)
-    std::vector<double> load_x_; ///< the last loading direction (free DOFs), a warm start
+    std::vector<int> interface_list_; ///< the interface pairs, ascending
+    std::vector<double> u1_;          ///< unit driven displacement (per DOF)
+    std::vector<double> load_x_;      ///< the last loading direction (free DOFs), a warm start
     // The current point: total displacement, load, committed law stresses, friction offsets.
     std::vector<double> u_;
     double U_ = 0;

@@ -35,9 +35,7 @@ private:
 Sla::Sla(const Simulation& sim, SlaOptions opt)
     : opt_(std::move(opt)), model_(sim), free_(model_), solver_(opt_.solver) {
     interface_ = sim.pr.interface;
-    for (std::size_t p = 0; p < interface_.size(); ++p)
-        if (interface_[p])
-            interface_list_.push_back(int(p));
+    interface_list_ = flagged_pairs(interface_);
     // Regularisation relative to the stiffness of a bond between two elements of material 0.
     reg_ = bond_stiffness(model_.model(), opt_.regularization);
     // The deferred checks beside the solves with two threads or more (docs/quasi_static.md
@@ -59,7 +57,7 @@ Sla::~Sla() {
 }
 
 void Sla::set_zone(std::vector<std::uint8_t> zone, std::vector<std::uint8_t> inner_zone) {
-    wait_check(); // it reads the zone's condensation
+    wait_check();   // it reads the zone's condensation
     check_xf_ = {}; // a batch of full vectors: not held through the new factorisation
     warned_ = ~std::size_t(0);
     gcr_.open = false;
@@ -719,7 +717,7 @@ Sla::Checked Sla::run_checks(std::vector<Pending> batch, const std::vector<std::
     for (const Pending& q : batch)
         xs.push_back(&q.x);
     std::vector<std::vector<double>>& xf = check_xf_; // one check at a time
-    c1->expand(xs, xf); // one back substitution for all
+    c1->expand(xs, xf);                               // one back substitution for all
     // Each solution on the faces it was solved with: the changes since the previous one are
     // replayed on check_model_ (the pairs outside the zone never change, but the tensors of the
     // zone's elements next to them do).
@@ -1038,11 +1036,7 @@ void Sla::break_pairs(const std::vector<std::size_t>& pairs) {
 }
 
 bool Sla::interface_open() const {
-    // qs::interface_open on the interface pairs only.
-    for (const int p : interface_list_)
-        if (model_.bonded(std::size_t(p)) || model_.face(std::size_t(p)) != Face::open)
-            return false;
-    return !interface_list_.empty();
+    return qs::interface_open(model_, interface_list_);
 }
 
 } // namespace mcafrac::qs

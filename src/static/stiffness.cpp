@@ -296,16 +296,19 @@ int StaticModel::element_terms(std::size_t k, RankOne out[1]) const {
     return 1;
 }
 
-bool interface_open(const StaticModel& m, const std::vector<std::uint8_t>& interface) {
-    bool any = false;
-    for (std::size_t p = 0; p < m.pairs(); ++p) {
-        if (!interface[p])
-            continue;
-        any = true;
-        if (m.bonded(p) || m.face(p) != Face::open)
+std::vector<int> flagged_pairs(const std::vector<std::uint8_t>& flags) {
+    std::vector<int> out;
+    for (std::size_t p = 0; p < flags.size(); ++p)
+        if (flags[p])
+            out.push_back(int(p));
+    return out;
+}
+
+bool interface_open(const StaticModel& m, const std::vector<int>& interface_pairs) {
+    for (const int p : interface_pairs)
+        if (m.bonded(std::size_t(p)) || m.face(std::size_t(p)) != Face::open)
             return false;
-    }
-    return any;
+    return !interface_pairs.empty();
 }
 
 void change_face_terms(StaticModel& m, std::size_t p, Face f, bool unbond,

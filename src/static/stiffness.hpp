@@ -185,8 +185,10 @@ inline double bond_stiffness(const Model& md, double factor = 1.0) {
     return factor * md.S * md.pair_constants(0, 0).inv_c;
 }
 
-/// True when every pair flagged in `interface` is unbonded and open (and there is one).
-bool interface_open(const StaticModel& m, const std::vector<std::uint8_t>& interface);
+/// The pairs flagged in `flags`, ascending.
+std::vector<int> flagged_pairs(const std::vector<std::uint8_t>& flags);
+/// True when every pair of `interface_pairs` is unbonded and open (and there is one).
+bool interface_open(const StaticModel& m, const std::vector<int>& interface_pairs);
 
 /// Changes the face of pair p (breaking it with `unbond`) and returns the rank-one terms of K
 /// that the change adds and removes (terms it leaves as they were are in neither list): the
