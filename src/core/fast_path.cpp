@@ -622,12 +622,14 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
     // which changes no sum; so do unused slots, from zeros.
     const long P = wm.P;
     double* const a_block = wm.at(block).a - block * block_elements;
+    // With every slot used and the constant stride, w is at wx[k] + hex_stride (one base
+    // register per slot).
+    const bool constant = seg.deg == 6 && P == hex_stride;
     for (int q = seg.sub0; q < seg.sub0 + seg.nsub; ++q) {
         const FastPath::SubRange& sr = g.subs[q];
         const long e0 = seg.e0 + sr.t0;
         const double* wx[6];
         const double* cw[6];
-        const bool constant = seg.deg == 6 && P == hex_stride;
         for (int k = 0; k < 6; ++k) {
             if (k >= seg.deg) {
                 wx[k] = cw[k] = zeros;
@@ -642,8 +644,6 @@ MCAFRAC_INLINE bool mean_stress_body(const GatherArgs& g, const ElementSegment& 
                                g.vol + e0,   g.dvol ? g.dvol + e0 : unused + sr.t0,
                                a_block + e0, g.occ ? g.occ + e0 : occ_tmp + sr.t0,
                                sr.n};
-        // With every slot used and the constant stride, w is at wx[k] + hex_stride (one base
-        // register per slot).
         if (constant)
             predictor_range<hex_stride>(r, l);
         else

@@ -14,16 +14,17 @@
 namespace mcafrac {
 
 // The evaluators that the fast path calls in vector loops are always inlined (a call would
-// leave the loop scalar).
+// leave the loop scalar; GCC's inlining limits are reached in the larger kernels). step_ops.hpp
+// uses the same.
 #if defined(__GNUC__)
-#define MCAFRAC_LAW_INLINE [[gnu::always_inline]] inline
+#define MCAFRAC_KERNEL_INLINE [[gnu::always_inline]] inline
 #else
-#define MCAFRAC_LAW_INLINE inline
+#define MCAFRAC_KERNEL_INLINE inline
 #endif
 
 /// Face stress increment without many-body terms, Δσ⁰ = Δr/(c_i + c_j) (shared note §5.3),
 /// with inv_c = 1/(c_i + c_j) (PairConstants::inv_c). Used by the mean-stress predictor.
-MCAFRAC_LAW_INLINE double predictor_stress(double dr, double inv_c) {
+MCAFRAC_KERNEL_INLINE double predictor_stress(double dr, double inv_c) {
     return dr * inv_c;
 }
 /// The same with the compliances: Δr·(1/(c_i + c_j)), bit-identical to the form above.
@@ -42,8 +43,8 @@ struct BondedLaw {
     /// Δσ = (Δr + c_i a_i + c_j a_j)/(c_i + c_j), Δτ = Δl/(c_i + c_j),
     /// R_i Δε_i = c_i (Δσ − a_i); the sum is fused, fma(c_j, a_j, fma(c_i, a_i, Δr)).
     /// `inv_c` = 1/(c_i + c_j), as in PairConstants.
-    MCAFRAC_LAW_INLINE static BondedLaw evaluate(double dr, double dl, double ci, double cj,
-                                                 double inv_c, double ai, double aj) {
+    MCAFRAC_KERNEL_INLINE static BondedLaw evaluate(double dr, double dl, double ci, double cj,
+                                                    double inv_c, double ai, double aj) {
         BondedLaw out;
         out.d_sigma = std::fma(cj, aj, std::fma(ci, ai, dr)) * inv_c;
         out.d_tau = dl * inv_c;

@@ -179,12 +179,9 @@ const std::vector<int>& Sla::zone_pair_list() const {
 void Sla::set_variable(const std::vector<std::uint8_t>& el) {
     const std::size_t m = model_.pairs();
     variable_.assign(m, 0);
-    variable_list_.clear();
-    for (std::size_t p = 0; p < m; ++p) {
+    for (std::size_t p = 0; p < m; ++p)
         variable_[p] = el[model_.pair_i(p)] && el[model_.pair_j(p)];
-        if (variable_[p])
-            variable_list_.push_back(int(p));
-    }
+    variable_list_ = flagged_pairs(variable_);
 }
 
 std::vector<std::uint8_t> Sla::with_rings(std::vector<std::uint8_t> t_el) const {
