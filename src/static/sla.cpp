@@ -113,6 +113,7 @@ void Sla::setup_zone() {
         zone[e] = 1;
     zone_count_ = std::size_t(std::count(zone.begin(), zone.end(), 1));
     set_variable(zone);
+    warm_.valid = false; // a new numbering
     const std::vector<std::uint8_t> t_el = with_rings(zone);
     tdofs_ = FreeDofs(model_, t_el);
     op_region_ = model_.make_region(t_el);
@@ -157,6 +158,7 @@ void Sla::setup_zone() {
 }
 
 void Sla::swap_level(Level& other) {
+    warm_.valid = false; // another numbering
     std::swap(cond_, other.cond);
     std::swap(tdofs_, other.tdofs);
     std::swap(op_region_, other.op_region);
@@ -285,6 +287,23 @@ void Sla::change_face(std::size_t p, Face f, bool unbond) {
     std::vector<RankOne> old_terms, new_terms;
     gcr_.open = false; // the operator changes
     change_face_terms(model_, p, f, unbond, new_terms, old_terms);
+    if (warm_.valid) { // delta += (Σ_new − Σ_old) coef·v (vᵀ x): M's change applied to x
+        const FreeDofs& space = cond_ ? tdofs_ : free_;
+        auto add = [&](const std::vector<RankOne>& terms, double sign) {
+            for (const RankOne& t : terms) {
+                double d = 0;
+                for (int k = 0; k < t.size; ++k)
+                    if (const std::int64_t i = space.index[t.dof[k]]; i >= 0)
+                        d += t.val[k] * warm_.x[i];
+                d *= sign * t.coef;
+                for (int k = 0; k < t.size; ++k)
+                    if (const std::int64_t i = space.index[t.dof[k]]; i >= 0)
+                        warm_.delta[i] += d * t.val[k];
+            }
+        };
+        add(new_terms, 1.0);
+        add(old_terms, -1.0);
+    }
     if (const auto at = std::lower_bound(changed_faces_.begin(), changed_faces_.end(), int(p));
         at == changed_faces_.end() || *at != int(p))
         changed_faces_.insert(at, int(p));
@@ -395,9 +414,10 @@ void Sla::linear_solve(bool tight) {
     // solve when the iteration ends. The same iterates as with full directions.
     if (!resume)
         g.subset = !slip_faces_.empty() && solver_.can_solve_subset() && opt_.subset_solves;
-    std::vector<std::int64_t> cset;
-    if (g.subset) { // F p reads p on E1 (the sliding faces' σ need the mean stress of their
-                    // elements, i.e. all faces of those elements)
+    // (kept in g for a resumed iteration: after a warm start it holds r₀'s nonzeros too)
+    std::vector<std::int64_t>& cset = g.cset;
+    if (g.subset && !resume) { // F p reads p on E1 (the sliding faces' σ need the mean stress
+                               // of their elements, i.e. all faces of those elements)
         for (const int e : slip_region_.elements)
             for (int c = 0; c < 3; ++c)
                 if (const std::int64_t k = space.index[3 * e + c]; k >= 0)
@@ -407,6 +427,34 @@ void Sla::linear_solve(bool tight) {
     std::vector<std::uint8_t> in_set(g.subset ? std::size_t(nf) : 0, 0);
     for (const std::int64_t k : cset)
         in_set[k] = 1;
+    // Warm start (docs/quasi_static.md §3.2): from the previous solution x₀, M₀ x₀ = s₀. With
+    // M = M₀ + ΔM (the faces changed since; delta = ΔM x₀), A x₀ = s₀ + delta + F x₀, so
+    // r₀ = b − s₀ − delta − F x₀ needs no solve, and it is exactly zero outside the rows of F,
+    // of the changes and of the previous residual. cset takes in its nonzeros; then every
+    // vector of the iteration is zero outside cset as in a cold start, and x = x₀ + M⁻¹ s with
+    // s = Σ α w (x₀ is kept, not solved again from s₀: the round-off of the factor's updates
+    // would enter its whole size), and M x = s₀ + s for the next start.
+    const bool warm =
+        !resume && g.subset && opt_.warm_start && warm_.valid && std::int64_t(warm_.x.size()) == nf;
+    if (warm) {
+        friction(warm_.x, q);
+        ++warm_starts_;
+        g.warm = true;
+        g.x0 = warm_.x;
+        x = warm_.x;
+        g.s0.resize(std::size_t(nf));
+        g.s.assign(std::size_t(nf), 0.0);
+        for (std::int64_t k = 0; k < nf; ++k) {
+            g.s0[k] = warm_.s[k] + warm_.delta[k];
+            r[k] = b[k] - g.s0[k] - q[k];
+            if (r[k] != 0.0 && !in_set[k]) {
+                in_set[k] = 1;
+                cset.push_back(k);
+            }
+        }
+        std::sort(cset.begin(), cset.end());
+        g.x_valid = true;
+    }
     // With subset solves the vectors of the iteration (r, the images q = r + F p, the preimages
     // w) are zero outside cset: r₀ = b − (F M⁻¹b + b) is exactly zero off the rows of F, and
     // F writes its rows only. Their arithmetic (orthogonalisation, updates, norms) is done on
@@ -479,11 +527,15 @@ void Sla::linear_solve(bool tight) {
         D.push_back(std::move(pv));
         Q.push_back(q);
     };
-    // x = M⁻¹ s after subset solves.
+    // x = M⁻¹ s after subset solves; after a warm start x = x₀ + M⁻¹ s, s = Σ α w (x₀ is not
+    // solved again: the round-off of the factor's updates since would then enter x₀'s part).
     auto materialize = [&] {
         if (g.x_valid)
             return;
         solver_.solve(g.s, x);
+        if (g.warm)
+            for (std::int64_t k = 0; k < nf; ++k)
+                x[k] += g.x0[k];
         g.x_valid = true;
     };
     // The true residual; after a failed check the full operator is used from then on.
@@ -507,7 +559,7 @@ void Sla::linear_solve(bool tight) {
     };
     auto done = [&] { return std::sqrt(idot(r, r)) <= tol && (!tight || confirm()); };
     std::vector<double> z, rhs;
-    if (!resume) {
+    if (!resume && !warm) {
         if (g.subset) {
             solver_.solve_subset(b, subset_of(b), z);
             image(z, b, true);
@@ -521,6 +573,10 @@ void Sla::linear_solve(bool tight) {
             r[k] = b[k] - q[k];
     }
     bool converged = done();
+    const bool trace = std::getenv("MCAFRAC_QS_DEBUG") != nullptr;
+    if (trace)
+        std::fprintf(stderr, "qs: |r0| %.3e of the load, set %zu%s\n", std::sqrt(idot(r, r)) / load,
+                     cset.size(), warm ? ", warm" : "");
     while (!converged && g.iterations < opt_.max_refinement_iterations) {
         rhs = r;
         if (g.subset) {
@@ -536,17 +592,31 @@ void Sla::linear_solve(bool tight) {
         rhs = {};
         ++g.iterations;
         converged = done();
+        if (trace)
+            std::fprintf(stderr, "qs:   iteration %d, |r| %.3e of the load\n", g.iterations,
+                         std::sqrt(idot(r, r)) / load);
     }
     materialize();
     g.tight = tight;
     g.open = true;
+    if (opt_.warm_start) { // the next solve may start here: x with M x = s known exactly
+        warm_.valid = !g.full_op && (g.subset || g.iterations == 0);
+        if (warm_.valid) {
+            warm_.x = x;
+            warm_.s = g.subset ? g.s : b;
+            if (g.warm)
+                for (std::int64_t k = 0; k < nf; ++k)
+                    warm_.s[k] += g.s0[k];
+        }
+        warm_.delta.assign(std::size_t(nf), 0.0);
+    }
     if (!converged && tight)
         ++unconverged_solves_;
     if (std::getenv("MCAFRAC_QS_DEBUG"))
         std::fprintf(stderr, "qs: linear solve, %d GCR iterations, %zu sliding faces%s%s%s%s\n",
-                     g.iterations, slip_faces_.size(), g.subset ? ", subset" : "",
-                     tight ? "" : ", loose", g.full_op ? ", full operator" : "",
-                     converged ? "" : " (not converged)");
+                     g.iterations, slip_faces_.size(),
+                     g.subset ? (warm ? ", subset, warm" : ", subset") : "", tight ? "" : ", loose",
+                     g.full_op ? ", full operator" : "", converged ? "" : " (not converged)");
     if (cond_) {
         // The state of the zone only (it depends on u within T); the rest after the active set.
         for (std::int64_t k = 0; k < nf; ++k)

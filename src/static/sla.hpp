@@ -44,6 +44,10 @@ struct SlaOptions {
     /// The friction iteration's directions are solved only where the Coulomb terms read them
     /// (CholmodSolver::solve_subset; docs/quasi_static.md §3.2); false = full solves.
     bool subset_solves = true;
+    /// Each linear solve with sliding faces starts from the previous solution (docs/
+    /// quasi_static.md §3.2, "Warm start"): its residual is formed exactly without a solve, and
+    /// is zero outside the rows the faces changed since and the sliding faces' rows.
+    bool warm_start = true;
     int max_active_set_iterations = 50;
     /// Active-set rounds in which faces may also close or stick again (then only release).
     int free_active_set_iterations = 5;
@@ -185,6 +189,8 @@ public:
     /// face's stresses grew by SlaOptions::hold_growth.
     long holds() const { return holds_; }
     long hold_releases() const { return hold_releases_; }
+    /// Linear solves started from the previous solution (SlaOptions::warm_start).
+    long warm_starts() const { return warm_starts_; }
 
 private:
     void refactorize();
@@ -265,7 +271,7 @@ private:
     long contact_changes_ = 0;
     long unconverged_solves_ = 0;
     long active_set_violations_ = 0;
-    long holds_ = 0, hold_releases_ = 0;
+    long holds_ = 0, hold_releases_ = 0, warm_starts_ = 0;
     mutable SlaTimes times_;
     std::vector<int> slip_faces_; ///< the sliding faces of the current linear solve
     Region slip_region_;          ///< core: their elements
@@ -279,6 +285,10 @@ private:
         /// x = M⁻¹ s (x is materialised from s when x_valid is false).
         std::vector<std::vector<double>> W;
         std::vector<double> s;
+        /// After a warm start: x₀ and s₀ = M x₀ (x = x₀ + M⁻¹ s, s = Σ α w).
+        std::vector<double> x0, s0;
+        std::vector<std::int64_t> cset; ///< the set of the subset solves (ascending)
+        bool warm = false;
         bool subset = false;
         bool x_valid = true;
         bool full_op = false; ///< images by the full operator (after a failed confirmation)
@@ -287,6 +297,14 @@ private:
         bool open = false;    ///< may be continued: no face has changed since
     };
     Gcr gcr_;
+    /// The warm start (SlaOptions::warm_start): the last solution x with M x = s (M the factor
+    /// it was solved with), and delta = (M_now − M) x, accumulated by change_face; in the
+    /// numbering of the level it was solved on (invalid after a level change).
+    struct Warm {
+        std::vector<double> x, s, delta;
+        bool valid = false;
+    };
+    Warm warm_;
     std::vector<float> held_; ///< per pair: |σ| + |τ| when the cycle guard held it, 0 = free
     bool active_set_converged_ = true;
     // Zone (condensed) mode: the members below are those of the level the solves are on (the

@@ -645,6 +645,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     j["active_set_violations"] = sla.active_set_violations();
     j["active_set_holds"] = sla.holds();
     j["active_set_hold_releases"] = sla.hold_releases();
+    j["warm_starts"] = sla.warm_starts();
     j["wall_seconds"] = wall;
     j["setup_seconds"] = t_setup;
     j["solver_seconds"] = solver_json(st);

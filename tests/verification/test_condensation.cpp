@@ -434,17 +434,16 @@ TEST(Condensation, LooseActiveSetRoundsGiveTheSameSequence) {
     EXPECT_GT(changes, 0); // the loose rounds changed faces
 }
 
-// The friction iteration's directions solved on the sliding faces' region only (subset solves,
-// docs/quasi_static.md §3.2) are the iterates of full solves: the same breaks, and forces equal
-// to round-off. With the inner zone, as the runs use it.
-TEST(Condensation, SubsetSolvesGiveTheSameSequence) {
-    long subset = 0;
+// Tension (e = 1 and 10, with friction) on the zone and an inner zone that starts at 2 mm and
+// doubles when too small, once with each of two option sets: the same pairs break, and the
+// forces agree to 1e-7 of the first (both solutions are refined to 1e-8 of the load; 1e-7 is ten
+// times that). `tweak(a, b)` sets the options; `after(a, b, e)` checks and reports.
+template <class Tweak, class After> void same_sequence_with_inner_zone(Tweak tweak, After after) {
     for (const double e : {1.0, 10.0}) {
         const Config cfg = small_punch("tension", e);
         Experiment ea = build_experiment(cfg), eb = build_experiment(cfg);
         qs::SlaOptions oa = options(ea), ob = options(eb);
-        oa.subset_solves = false;
-        ASSERT_TRUE(ob.subset_solves);
+        tweak(oa, ob);
         oa.zone = zone_of(ea, 3e-3);
         ob.zone = zone_of(eb, 3e-3);
         oa.inner_zone = near_contact(ea, 2e-3);
@@ -465,21 +464,58 @@ TEST(Condensation, SubsetSolvesGiveTheSameSequence) {
         std::sort(sa.begin(), sa.end());
         std::sort(sb.begin(), sb.end());
         EXPECT_EQ(sa, sb) << "e=" << e;
-        // Both solutions are refined to 1e-8 of the load; 1e-7 is ten times that.
         ASSERT_EQ(ha.force.size(), hb.force.size()) << "e=" << e;
         for (std::size_t k = 0; k < ha.force.size(); ++k)
             EXPECT_NEAR(hb.force[k], ha.force[k], 1e-7 * ha.force[0])
                 << "e=" << e << " solve " << k;
-        EXPECT_EQ(a.solver_stats().subset_solves, 0);
-        subset += b.solver_stats().subset_solves;
-        std::printf("e=%g: %zu breaks; full solves %ld / %ld, subset solves %ld (mean %.2f of "
-                    "the factor)\n",
-                    e, hb.broken.size(), a.solver_stats().solves, b.solver_stats().solves,
-                    b.solver_stats().subset_solves,
-                    b.solver_stats().subset_work /
-                        double(std::max(1L, b.solver_stats().subset_solves)));
+        std::printf("e=%g: %zu breaks; ", e, hb.broken.size());
+        after(a, b, e);
     }
+}
+
+// The friction iteration's directions solved on the sliding faces' region only (subset solves,
+// docs/quasi_static.md §3.2) are the iterates of full solves: the same breaks, and forces equal
+// to round-off. With the inner zone, as the runs use it.
+TEST(Condensation, SubsetSolvesGiveTheSameSequence) {
+    long subset = 0;
+    same_sequence_with_inner_zone(
+        [](qs::SlaOptions& oa, qs::SlaOptions& ob) {
+            oa.subset_solves = false;
+            ASSERT_TRUE(ob.subset_solves);
+        },
+        [&](const qs::Sla& a, const qs::Sla& b, double) {
+            EXPECT_EQ(a.solver_stats().subset_solves, 0);
+            subset += b.solver_stats().subset_solves;
+            std::printf("full solves %ld / %ld, subset solves %ld (mean %.2f of the factor)\n",
+                        a.solver_stats().solves, b.solver_stats().solves,
+                        b.solver_stats().subset_solves,
+                        b.solver_stats().subset_work /
+                            double(std::max(1L, b.solver_stats().subset_solves)));
+        });
     EXPECT_GT(subset, 0); // faces slid, and their directions were solved on subsets
+}
+
+// A linear solve started from the previous solution (warm start, docs/quasi_static.md §3.2)
+// converges to the same tolerance as one started from M⁻¹b: the same breaks, and forces equal
+// to the tolerance. Each growth of the inner zone is a new numbering: the next solve starts cold.
+TEST(Condensation, WarmStartsGiveTheSameSequence) {
+    long warm = 0;
+    same_sequence_with_inner_zone(
+        [](qs::SlaOptions& oa, qs::SlaOptions& ob) {
+            oa.warm_start = false;
+            ASSERT_TRUE(ob.warm_start);
+        },
+        [&](const qs::Sla& a, const qs::Sla& b, double e) {
+            EXPECT_EQ(a.warm_starts(), 0);
+            EXPECT_EQ(b.unconverged_solves(), 0) << "e=" << e;
+            warm += b.warm_starts();
+            std::printf("%ld warm starts; subset solves %ld cold / %ld warm, full solves %ld / "
+                        "%ld\n",
+                        b.warm_starts(), a.solver_stats().subset_solves,
+                        b.solver_stats().subset_solves, a.solver_stats().solves,
+                        b.solver_stats().solves);
+        });
+    EXPECT_GT(warm, 0); // faces slid, and their solves started warm
 }
 
 // The inner zone's margins per side (docs/quasi_static.md §4.3): with equal margins the zone is
