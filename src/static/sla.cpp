@@ -114,6 +114,7 @@ void Sla::setup_zone() {
     zone_count_ = std::size_t(std::count(zone.begin(), zone.end(), 1));
     set_variable(zone);
     warm_.valid = false; // a new numbering
+    cold_r0_ = 0;
     const std::vector<std::uint8_t> t_el = with_rings(zone);
     tdofs_ = FreeDofs(model_, t_el);
     op_region_ = model_.make_region(t_el);
@@ -159,6 +160,7 @@ void Sla::setup_zone() {
 
 void Sla::swap_level(Level& other) {
     warm_.valid = false; // another numbering
+    cold_r0_ = 0;
     std::swap(cond_, other.cond);
     std::swap(tdofs_, other.tdofs);
     std::swap(op_region_, other.op_region);
@@ -401,9 +403,6 @@ void Sla::linear_solve(bool tight) {
     // side is the same load spread over the inner boundary, about 100 times smaller in norm at
     // 0.25 mm, and the round-off of the solves does not shrink with it).
     const double load = load_norm_ > 0 ? load_norm_ : std::sqrt(dot(b, b));
-    const double tol = (tight ? opt_.refinement_tolerance
-                              : std::max(opt_.active_set_tolerance, opt_.refinement_tolerance)) *
-                       load;
     std::vector<std::vector<double>>&P = g.P, &Q = g.Q, &W = g.W;
     std::vector<double> q;
     // Subset solves (docs/quasi_static.md §3.2): every residual of the iteration is zero outside
@@ -433,20 +432,35 @@ void Sla::linear_solve(bool tight) {
     // of the changes and of the previous residual. cset takes in its nonzeros; then every
     // vector of the iteration is zero outside cset as in a cold start, and x = x₀ + M⁻¹ s with
     // s = Σ α w (x₀ is kept, not solved again from s₀: the round-off of the factor's updates
-    // would enter its whole size), and M x = s₀ + s for the next start.
-    const bool warm =
+    // would enter its whole size), and M x = s₀ + s for the next start. It is taken only when
+    // |r₀| is below the residual of the last cold start on this level (a face that closes on a
+    // fragment the regularisation alone held can make A x₀ far from b: 10⁷ of the load at 1 mm).
+    bool warm =
         !resume && g.subset && opt_.warm_start && warm_.valid && std::int64_t(warm_.x.size()) == nf;
     if (warm) {
         friction(warm_.x, q);
+        g.s0.resize(std::size_t(nf));
+        double norm = 0;
+        for (std::int64_t k = 0; k < nf; ++k) {
+            g.s0[k] = warm_.s[k] + warm_.delta[k];
+            r[k] = b[k] - g.s0[k] - q[k];
+            norm += r[k] * r[k];
+        }
+        warm = std::sqrt(norm) < cold_r0_;
+    }
+    // A warm solve goes to the tight tolerance at once: a loose one's error sits at the faces
+    // that changed, where the next judgements are made (docs/quasi_static.md §3.2).
+    tight = tight || warm;
+    const double tol = (tight ? opt_.refinement_tolerance
+                              : std::max(opt_.active_set_tolerance, opt_.refinement_tolerance)) *
+                       load;
+    if (warm) {
         ++warm_starts_;
         g.warm = true;
         g.x0 = warm_.x;
         x = warm_.x;
-        g.s0.resize(std::size_t(nf));
         g.s.assign(std::size_t(nf), 0.0);
         for (std::int64_t k = 0; k < nf; ++k) {
-            g.s0[k] = warm_.s[k] + warm_.delta[k];
-            r[k] = b[k] - g.s0[k] - q[k];
             if (r[k] != 0.0 && !in_set[k]) {
                 in_set[k] = 1;
                 cset.push_back(k);
@@ -569,8 +583,13 @@ void Sla::linear_solve(bool tight) {
             solver_.solve(b, x);
             image(x, b, true);
         }
-        for (std::int64_t k = 0; k < nf; ++k)
+        double norm = 0;
+        for (std::int64_t k = 0; k < nf; ++k) {
             r[k] = b[k] - q[k];
+            norm += r[k] * r[k];
+        }
+        if (g.subset)
+            cold_r0_ = std::sqrt(norm);
     }
     bool converged = done();
     const bool trace = std::getenv("MCAFRAC_QS_DEBUG") != nullptr;
@@ -985,7 +1004,7 @@ int Sla::solve() {
         ++it;
         linear_solve(!loose);
         ActiveSet as = judge_active_set(it);
-        if (loose && as.changes.empty()) {
+        if (loose && !gcr_.tight && as.changes.empty()) { // (a warm solve is tight already)
             linear_solve(true);
             as = judge_active_set(it);
         }

@@ -44,9 +44,9 @@ struct SlaOptions {
     /// The friction iteration's directions are solved only where the Coulomb terms read them
     /// (CholmodSolver::solve_subset; docs/quasi_static.md §3.2); false = full solves.
     bool subset_solves = true;
-    /// Each linear solve with sliding faces starts from the previous solution (docs/
-    /// quasi_static.md §3.2, "Warm start"): its residual is formed exactly without a solve, and
-    /// is zero outside the rows the faces changed since and the sliding faces' rows.
+    /// A linear solve with sliding faces starts from the previous solution (docs/
+    /// quasi_static.md §3.2, "Warm start") when that residual, formed exactly without a solve, is
+    /// below the last cold start's; such a solve goes to refinement_tolerance at once.
     bool warm_start = true;
     int max_active_set_iterations = 50;
     /// Active-set rounds in which faces may also close or stick again (then only release).
@@ -305,6 +305,7 @@ private:
         bool valid = false;
     };
     Warm warm_;
+    double cold_r0_ = 0;      ///< |r₀| of the last cold start with sliding faces on this level
     std::vector<float> held_; ///< per pair: |σ| + |τ| when the cycle guard held it, 0 = free
     bool active_set_converged_ = true;
     // Zone (condensed) mode: the members below are those of the level the solves are on (the
