@@ -113,8 +113,7 @@ void Sla::setup_zone() {
         zone[e] = 1;
     zone_count_ = std::size_t(std::count(zone.begin(), zone.end(), 1));
     set_variable(zone);
-    warm_.valid = false; // a new numbering
-    cold_r0_ = 0;
+    warm_ = Warm{}; // a new numbering
     const std::vector<std::uint8_t> t_el = with_rings(zone);
     tdofs_ = FreeDofs(model_, t_el);
     op_region_ = model_.make_region(t_el);
@@ -159,8 +158,7 @@ void Sla::setup_zone() {
 }
 
 void Sla::swap_level(Level& other) {
-    warm_.valid = false; // another numbering
-    cold_r0_ = 0;
+    warm_ = Warm{}; // another numbering
     std::swap(cond_, other.cond);
     std::swap(tdofs_, other.tdofs);
     std::swap(op_region_, other.op_region);
@@ -446,7 +444,7 @@ void Sla::linear_solve(bool tight) {
             r[k] = b[k] - g.s0[k] - q[k];
             norm += r[k] * r[k];
         }
-        warm = std::sqrt(norm) < cold_r0_;
+        warm = std::sqrt(norm) < warm_.cold_r0;
     }
     // A warm solve goes to the tight tolerance at once: a loose one's error sits at the faces
     // that changed, where the next judgements are made (docs/quasi_static.md §3.2).
@@ -589,7 +587,7 @@ void Sla::linear_solve(bool tight) {
             norm += r[k] * r[k];
         }
         if (g.subset)
-            cold_r0_ = std::sqrt(norm);
+            warm_.cold_r0 = std::sqrt(norm);
     }
     bool converged = done();
     const bool trace = std::getenv("MCAFRAC_QS_DEBUG") != nullptr;
@@ -631,7 +629,7 @@ void Sla::linear_solve(bool tight) {
     }
     if (!converged && tight)
         ++unconverged_solves_;
-    if (std::getenv("MCAFRAC_QS_DEBUG"))
+    if (trace)
         std::fprintf(stderr, "qs: linear solve, %d GCR iterations, %zu sliding faces%s%s%s%s\n",
                      g.iterations, slip_faces_.size(),
                      g.subset ? (warm ? ", subset, warm" : ", subset") : "", tight ? "" : ", loose",

@@ -299,13 +299,14 @@ private:
     Gcr gcr_;
     /// The warm start (SlaOptions::warm_start): the last solution x with M x = s (M the factor
     /// it was solved with), and delta = (M_now − M) x, accumulated by change_face; in the
-    /// numbering of the level it was solved on (invalid after a level change).
+    /// numbering of the level it was solved on (reset at a level change); cold_r0 = |r₀| of the
+    /// last cold start with sliding faces on the level.
     struct Warm {
         std::vector<double> x, s, delta;
         bool valid = false;
+        double cold_r0 = 0;
     };
     Warm warm_;
-    double cold_r0_ = 0;      ///< |r₀| of the last cold start with sliding faces on this level
     std::vector<float> held_; ///< per pair: |σ| + |τ| when the cycle guard held it, 0 = free
     bool active_set_converged_ = true;
     // Zone (condensed) mode: the members below are those of the level the solves are on (the
