@@ -1,7 +1,8 @@
 // Sparse solvers for the quasi-static stiffness K_ff of the paper's punch sample
 // (docs/quasi_static.md §4): factor and solve times and memory of CHOLMOD (supernodal or
 // simplicial, METIS or AMD ordering) and Eigen (SimplicialLDLT with AMD, CG with incomplete
-// Cholesky). Usage: mcafrac-static-bench [d ...] (m; default 1e-3 5e-4).
+// Cholesky), and the rank-one updates of the updatable factor. Usage: mcafrac-static-bench
+// [d ...] (m; default 1e-3 5e-4).
 #include "app/setup.hpp"
 #include "static/solver.hpp"
 #include "static/stiffness.hpp"
@@ -30,6 +31,37 @@ Config punch(double d) {
                   "\"von_mises\"\n",
                   d);
     return parse_config(text);
+}
+
+/// Rank-one updates of the updatable factor (CholmodSolver::modify): the spring terms of 64
+/// bonded pairs (StaticModel::pair_terms) in 8 clusters of consecutive pair numbers, as a round
+/// of face changes gives, applied k per call and then taken out again; milliseconds per term.
+void rank_one_updates(qs::CholmodSolver& s, const qs::FreeDofs& f, const qs::StaticModel& m) {
+    unsigned seed = 1;
+    auto next = [&] { return seed = seed * 1103515245u + 12345u; };
+    std::vector<qs::RankOne> terms;
+    qs::RankOne t[8];
+    while (terms.size() < 64)
+        for (std::size_t p = next() % (m.pairs() - 64), q = 0; q < 8; ++q, ++p)
+            if (m.bonded(p) && m.pair_terms(p, t) > 0)
+                terms.push_back(t[0]);
+    terms.resize(64);
+    std::printf("    rank-one updates (ms per term, update / downdate):");
+    for (const int k : {1, 4, 8}) {
+        double tu = 0, td = 0;
+        for (std::size_t i = 0; i < terms.size(); i += std::size_t(k)) {
+            const std::vector<qs::RankOne> batch(terms.begin() + long(i),
+                                                 terms.begin() + long(i) + k);
+            double t0 = now();
+            s.modify(batch, {}, f);
+            tu += now() - t0;
+            t0 = now();
+            s.modify({}, batch, f);
+            td += now() - t0;
+        }
+        std::printf("  %d per call %.2f / %.2f", k, 1e3 * tu / 64, 1e3 * td / 64);
+    }
+    std::printf("\n");
 }
 
 } // namespace
@@ -73,6 +105,8 @@ int main(int argc, char** argv) {
                             ordering, super ? "supernodal" : "simplicial",
                             updatable ? " -> LDL' (updatable)" : "", st.analyze_s, st.factor_s, ts,
                             st.nnz_factor, st.peak_bytes / 1e6, st.flops / 1e9);
+                if (updatable && super && std::string(ordering) == "metis")
+                    rank_one_updates(s, f, m);
             }
         }
         // Eigen, upper triangle as a full symmetric matrix.

@@ -57,8 +57,10 @@ Sla::~Sla() {
 }
 
 void Sla::set_zone(std::vector<std::uint8_t> zone, std::vector<std::uint8_t> inner_zone) {
-    wait_check();   // it reads the zone's condensation
-    check_xf_ = {}; // a batch of full vectors: not held through the new factorisation
+    wait_check();         // it reads the zone's condensation
+    check_xf_ = {};       // a batch of full vectors: not held through the new factorisation
+    pending_new_.clear(); // the new factorisations are built from the model's faces
+    pending_old_.clear();
     warned_ = ~std::size_t(0);
     gcr_.open = false;
     cond_.reset(); // its factor first: the new one may be large
@@ -82,6 +84,8 @@ void Sla::set_inner_zone(std::vector<std::uint8_t> inner_zone) {
         throw std::logic_error("qs::Sla: an inner zone needs a zone");
     wait_check();
     gcr_.open = false;
+    pending_new_.clear(); // the new factorisation is built from the model's faces
+    pending_old_.clear();
     if (outer_.cond) { // back to the zone's level first
         swap_level(outer_);
         outer_ = Level{};
@@ -273,6 +277,9 @@ void Sla::setup_inner() {
 }
 
 void Sla::refactorize() {
+    // The factor is built from the model's faces: any pending terms are in it.
+    pending_new_.clear();
+    pending_old_.clear();
     if (!cond_) {
         solver_.factorize(assemble(model_, free_, reg_));
     } else {
@@ -309,22 +316,35 @@ void Sla::change_face(std::size_t p, Face f, bool unbond) {
         changed_faces_.insert(at, int(p));
     if (check_model_)
         face_log_.push_back({p, f, std::int8_t(model_.slip_sign(p)), unbond});
+    pending_new_.insert(pending_new_.end(), new_terms.begin(), new_terms.end());
+    pending_old_.insert(pending_old_.end(), old_terms.begin(), old_terms.end());
+}
+
+void Sla::apply_face_changes() {
+    if (pending_new_.empty() && pending_old_.empty())
+        return;
     const SolverStats& st = solver_.stats();
     if (st.update_s - update_seconds_at_factor_ >
         opt_.refactor_time_ratio * st.factor_s / double(st.factorizations)) {
         refactorize();
-        return;
+    } else {
+        try {
+            // All face changes of a round in one call: the factor is read and written once per
+            // eight terms of one direction (CholmodSolver::modify), not once or twice per face.
+            solver_.modify(pending_new_, pending_old_, cond_ ? tdofs_ : free_);
+        } catch (const std::runtime_error&) {
+            // A downdate that loses positive definiteness to round-off (a fragment coming loose
+            // leaves only the regularisation): factorise the current matrix afresh.
+            refactorize();
+        }
     }
-    try {
-        solver_.modify(new_terms, old_terms, cond_ ? tdofs_ : free_);
-    } catch (const std::runtime_error&) {
-        // A downdate that loses positive definiteness to round-off (a fragment coming loose
-        // leaves only the regularisation): factorise the current matrix afresh.
-        refactorize();
-    }
+    pending_new_.clear();
+    pending_old_.clear();
 }
 
 void Sla::linear_solve(bool tight) {
+    if (!pending_new_.empty() || !pending_old_.empty())
+        throw std::logic_error("qs::Sla: face changes not applied to the factor");
     const std::size_t ndof = model_.dofs();
     // The unknowns: the free DOFs, or with a zone the T DOFs of the condensed problem.
     const FreeDofs& space = cond_ ? tdofs_ : free_;
@@ -1022,6 +1042,7 @@ int Sla::solve() {
             else if (check_model_) // a slip reversal
                 face_log_.push_back({p, f, std::int8_t(sign), false});
         }
+        apply_face_changes();
         contact_changes_ += long(changes.size());
     }
     if (cond_) {
@@ -1117,6 +1138,7 @@ void Sla::break_pairs(const std::vector<std::size_t>& pairs) {
         model_.set_slip_sign(p, t < 0 ? -1 : 1);
         change_face(p, f, true);
     }
+    apply_face_changes();
 }
 
 bool Sla::interface_open() const {

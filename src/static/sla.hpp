@@ -236,7 +236,12 @@ private:
     /// force_ and support_ from the current state (full, or with a region exact on its core, for
     /// force_ only).
     void reactions(const Region* r = nullptr);
+    /// Changes face p in the model (and the warm start's Δ); its rank-one terms wait in
+    /// pending_new_/pending_old_ for apply_face_changes().
     void change_face(std::size_t p, Face f, bool unbond);
+    /// The pending terms of the face changes made since the last call, applied to the factor in
+    /// one modify (or a refactorisation when the updates have cost enough, docs §4).
+    void apply_face_changes();
     /// One linear solve at the current faces, to opt_.active_set_tolerance (`tight` false) or
     /// to opt_.refinement_tolerance; with `tight` after a loose solve and no face change since,
     /// the same GCR iteration goes on. Ends with the state of the solve's region.
@@ -268,6 +273,7 @@ private:
     std::vector<Stress> tensors_;
     double force_ = 0, support_ = 0;
     double update_seconds_at_factor_ = 0;
+    std::vector<RankOne> pending_new_, pending_old_; ///< change_face → apply_face_changes
     long contact_changes_ = 0;
     long unconverged_solves_ = 0;
     long active_set_violations_ = 0;

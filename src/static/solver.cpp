@@ -234,6 +234,9 @@ void multiply_upper(const SparseUpper& a, const std::vector<double>& x, std::vec
         }
 }
 
+/// The most terms that CholmodSolver::Impl::updown applies in one pass over L.
+constexpr int kUpdownWidth = 8;
+
 struct CholmodSolver::Impl {
     cholmod_common c;
     cholmod_factor* symbolic = nullptr;
@@ -243,8 +246,9 @@ struct CholmodSolver::Impl {
     // pattern never changes between factorisations (the intact lattice's pattern holds every
     // update), so it is described once per factorisation: consecutive columns whose patterns
     // nest (column c's rows are c + 1 and those of column c + 1) form a supernode, whose columns
-    // share one set of rows below it, stored as runs of consecutive rows. A solve then loads and
-    // stores each shared row once for up to four columns, instead of gathering it per column.
+    // share one set of rows below it, stored as runs of consecutive rows. A solve gathers a
+    // supernode's shared rows once into a contiguous buffer and works on it four columns at a
+    // time (and scatters it back in the forward solve), instead of gathering per column.
     struct Supernode {
         std::int64_t first, last;        ///< its columns first..last − 1
         std::int64_t run_begin, run_end; ///< its shared rows: runs[run_begin..run_end)
@@ -255,9 +259,34 @@ struct CholmodSolver::Impl {
     std::vector<std::int32_t> run_row, run_len;
     std::vector<std::int64_t> mark, reach; ///< solve_subset: marks per supernode, the reach
     std::int64_t stamp = 0;
-    std::vector<double> y;         ///< work vector, by position
-    std::vector<std::int64_t> all; ///< every supernode, ascending
+    std::vector<double> y;                ///< work vector, by position
+    std::vector<std::int64_t> all;        ///< every supernode, ascending
+    std::int64_t max_shared = 0;          ///< the largest number of shared rows of a supernode
+    std::vector<double> uw[kUpdownWidth]; ///< updown: the terms' work vectors, by position (zero)
     void prepare();
+    /// L D Lᵀ ← L D Lᵀ + sign Σ_t c_t c_tᵀ for k ≤ kUpdownWidth columns c_t, given in uw[0..k) by
+    /// position (uw is zero again on return). Returns false when an entry of D would not stay
+    /// positive (L is then partly modified: factorise afresh). nz: the positions of the columns'
+    /// nonzeros.
+    bool updown(int k, double sign, const std::vector<std::int64_t>& nz);
+    /// t ← yv at the shared rows of s (in order); returns their number.
+    std::int64_t gather(const double* yv, const Supernode& s, double* t) const {
+        std::int64_t m = 0;
+        for (std::int64_t r = s.run_begin; r < s.run_end; ++r) {
+            const double* src = yv + run_row[r];
+            for (std::int32_t k = 0; k < run_len[r]; ++k)
+                t[m++] = src[k];
+        }
+        return m;
+    }
+    /// yv at the shared rows of s ← t.
+    void scatter(const double* t, const Supernode& s, double* yv) const {
+        for (std::int64_t r = s.run_begin; r < s.run_end; ++r) {
+            double* dst = yv + run_row[r];
+            for (std::int32_t k = 0; k < run_len[r]; ++k)
+                dst[k] = *t++;
+        }
+    }
     /// yv ← D⁻¹ L⁻¹ yv over the supernodes ids (ascending).
     void forward(double* yv, const std::vector<std::int64_t>& ids) const;
     /// yv ← L⁻ᵀ yv over the supernodes ids, descending.
@@ -291,6 +320,7 @@ void CholmodSolver::Impl::prepare() {
         return true;
     };
     sn.clear();
+    max_shared = 0;
     sn_of.assign(std::size_t(n), 0);
     run_row.clear();
     run_len.clear();
@@ -314,6 +344,7 @@ void CholmodSolver::Impl::prepare() {
             }
         }
         s.run_end = std::int64_t(run_row.size());
+        max_shared = std::max(max_shared, lnz[col] - 1);
         for (std::int64_t k = j; k < e; ++k)
             sn_of[k] = std::int64_t(sn.size());
         sn.push_back(s);
@@ -327,20 +358,168 @@ void CholmodSolver::Impl::prepare() {
     stamp = 0;
 }
 
+namespace {
+
+// The kernels of our solves (CholmodSolver::Impl::forward, backward): four columns of a supernode
+// at a time over m contiguous rows, the supernode's shared rows gathered into a buffer or its own
+// rows below a group of four columns; column i's values v[i] are contiguous. Compiled twice (AVX2
+// and the baseline, selected at load time): the same operations in the same order on four lanes, so
+// both give the same bits. No multiply and add is fused: the AVX2 clone is not given FMA, and this
+// file is compiled with -ffp-contract=off (CMakeLists.txt), which also holds for a build with
+// -march flags that include FMA.
+using V4 = double __attribute__((vector_size(32)));
+
+// The kernels pass V4 by value to helpers that are internal to this file and inlined, so the
+// note that this ABI differs with and without AVX does not apply.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+inline V4 load4(const double* p) {
+    V4 r;
+    __builtin_memcpy(&r, p, sizeof r);
+    return r;
+}
+
+inline void store4(double* p, V4 v) {
+    __builtin_memcpy(p, &v, sizeof v);
+}
+
+/// t −= Σ_i v_i a_i over m contiguous rows (the forward solve's update of the gathered shared
+/// rows of a supernode).
+__attribute__((target_clones("avx2", "default"))) void
+forward_rows(double* t, std::int64_t m, const double* const* vin, const double* a) {
+    const double *v0 = vin[0], *v1 = vin[1], *v2 = vin[2], *v3 = vin[3];
+    const V4 a0 = {a[0], a[0], a[0], a[0]}, a1 = {a[1], a[1], a[1], a[1]},
+             a2 = {a[2], a[2], a[2], a[2]}, a3 = {a[3], a[3], a[3], a[3]};
+    std::int64_t k = 0;
+    for (; k + 4 <= m; k += 4)
+        store4(t + k, load4(t + k) - ((load4(v0 + k) * a0 + load4(v1 + k) * a1) +
+                                      (load4(v2 + k) * a2 + load4(v3 + k) * a3)));
+    for (; k < m; ++k)
+        t[k] -= (v0[k] * a[0] + v1[k] * a[1]) + (v2[k] * a[2] + v3[k] * a[3]);
+}
+
+/// sum_i = Σ_k v_i[k] t[k] over m contiguous rows (the backward solve's products with the
+/// gathered shared rows). Row k goes to lane k mod 4; the lanes are added at the end,
+/// (l0 + l1) + (l2 + l3).
+__attribute__((target_clones("avx2", "default"))) void
+backward_rows(const double* t, std::int64_t m, const double* const* vin, double* sum) {
+    const double *v0 = vin[0], *v1 = vin[1], *v2 = vin[2], *v3 = vin[3];
+    V4 s0 = {0, 0, 0, 0}, s1 = s0, s2 = s0, s3 = s0;
+    std::int64_t k = 0;
+    for (; k + 4 <= m; k += 4) {
+        const V4 x = load4(t + k);
+        s0 += load4(v0 + k) * x;
+        s1 += load4(v1 + k) * x;
+        s2 += load4(v2 + k) * x;
+        s3 += load4(v3 + k) * x;
+    }
+    for (int l = 0; k < m; ++k, ++l) {
+        s0[l] += v0[k] * t[k];
+        s1[l] += v1[k] * t[k];
+        s2[l] += v2[k] * t[k];
+        s3[l] += v3[k] * t[k];
+    }
+    sum[0] = (s0[0] + s0[1]) + (s0[2] + s0[3]);
+    sum[1] = (s1[0] + s1[1]) + (s1[2] + s1[3]);
+    sum[2] = (s2[0] + s2[1]) + (s2[2] + s2[3]);
+    sum[3] = (s3[0] + s3[1]) + (s3[2] + s3[3]);
+}
+
+/// The rank-one transformations of one column of L over m contiguous rows, for the K ≤ 8 terms
+/// whose work vectors w[t] have a nonzero at the column (method C1, Impl::updown): per row, in
+/// the order t = 0 … K − 1, w_t −= p_t L; L += β_t w_t.
+template <int K>
+[[gnu::always_inline]] inline void updown_rows_k(double* __restrict lv, std::int64_t m,
+                                                 double* const* w, const double* p,
+                                                 const double* beta) {
+    double* __restrict wt[K];
+    V4 pv[K], bv[K];
+    for (int t = 0; t < K; ++t) {
+        wt[t] = w[t];
+        pv[t] = V4{p[t], p[t], p[t], p[t]};
+        bv[t] = V4{beta[t], beta[t], beta[t], beta[t]};
+    }
+    std::int64_t q = 0;
+    for (; q + 4 <= m; q += 4) {
+        V4 l = load4(lv + q);
+        for (int t = 0; t < K; ++t) {
+            const V4 x = load4(wt[t] + q) - pv[t] * l;
+            l += bv[t] * x;
+            store4(wt[t] + q, x);
+        }
+        store4(lv + q, l);
+    }
+    for (; q < m; ++q) {
+        double l = lv[q];
+        for (int t = 0; t < K; ++t) {
+            wt[t][q] -= p[t] * l;
+            l += beta[t] * wt[t][q];
+        }
+        lv[q] = l;
+    }
+}
+
+/// updown_rows_k<k> for 1 ≤ k ≤ K (inlined into the caller's clone).
+template <int K>
+[[gnu::always_inline]] inline void updown_rows_upto(int k, double* lv, std::int64_t m,
+                                                    double* const* w, const double* p,
+                                                    const double* beta) {
+    if constexpr (K > 1)
+        if (k < K)
+            return updown_rows_upto<K - 1>(k, lv, m, w, p, beta);
+    updown_rows_k<K>(lv, m, w, p, beta);
+}
+
+__attribute__((target_clones("avx2", "default"))) void updown_rows(double* lv, std::int64_t m,
+                                                                   double* const* w,
+                                                                   const double* p,
+                                                                   const double* beta, int k) {
+    updown_rows_upto<kUpdownWidth>(k, lv, m, w, p, beta);
+}
+
+#pragma GCC diagnostic pop
+
+} // namespace
+
 void CholmodSolver::Impl::forward(double* yv, const std::vector<std::int64_t>& ids) const {
     const auto* lp = static_cast<const std::int64_t*>(L->p);
     const auto* lx = static_cast<const double*>(L->x);
+    std::vector<double> tv(static_cast<std::size_t>(max_shared));
+    double* t = tv.data();
     for (const std::int64_t id : ids) {
         const Supernode& s = sn[std::size_t(id)];
         // Within the supernode: column col's first last − 1 − col rows are col + 1 … last − 1.
-        for (std::int64_t col = s.first; col < s.last; ++col) {
-            const double yc = yv[col];
-            const double* v = lx + lp[col] + 1;
-            for (std::int64_t r = col + 1; r < s.last; ++r)
-                yv[r] -= *v++ * yc;
+        // In groups of four columns: the group's own triangle, then its rows below within the
+        // supernode (row r of column ci is at lp[ci] + r − ci).
+        for (std::int64_t g = s.first; g < s.last; g += 4) {
+            const std::int64_t ge = std::min(g + 4, s.last);
+            for (std::int64_t col = g; col + 1 < ge; ++col)
+                for (std::int64_t r = col + 1; r < ge; ++r)
+                    yv[r] -= lx[lp[col] + r - col] * yv[col];
+            if (ge == s.last)
+                break;
+            const double* v[4];
+            double a[4] = {0, 0, 0, 0};
+            for (int i = 0; i < 4; ++i) {
+                const std::int64_t ci = std::min(g + i, ge - 1);
+                v[i] = lx + lp[ci] + ge - ci;
+                a[i] = g + i < ge ? yv[ci] : 0.0;
+            }
+            forward_rows(yv + ge, s.last - ge, v, a);
         }
-        // The shared rows, four columns at a time (each column's values follow its rows
-        // within the supernode).
+        // The shared rows, gathered once, then four columns at a time (each column's values
+        // follow its rows within the supernode).
+        bool nonzero = false;
+        for (std::int64_t col = s.first; col < s.last; ++col)
+            nonzero = nonzero || yv[col] != 0.0;
+        if (!nonzero) { // (a subset solve's zeros: nothing to add to the shared rows)
+            for (std::int64_t col = s.first; col < s.last; ++col)
+                yv[col] /= lx[lp[col]];
+            continue;
+        }
+        const std::int64_t m = gather(yv, s, t);
+        bool touched = false;
         for (std::int64_t col = s.first; col < s.last; col += 4) {
             const int w = int(std::min<std::int64_t>(4, s.last - col));
             const double* v[4];
@@ -352,15 +531,11 @@ void CholmodSolver::Impl::forward(double* yv, const std::vector<std::int64_t>& i
             }
             if (a[0] == 0.0 && a[1] == 0.0 && a[2] == 0.0 && a[3] == 0.0)
                 continue;
-            for (std::int64_t r = s.run_begin; r < s.run_end; ++r) {
-                double* dst = yv + run_row[r];
-                const std::int32_t len = run_len[r];
-                for (std::int32_t k = 0; k < len; ++k)
-                    dst[k] -= (v[0][k] * a[0] + v[1][k] * a[1]) + (v[2][k] * a[2] + v[3][k] * a[3]);
-                for (int i = 0; i < 4; ++i)
-                    v[i] += len;
-            }
+            forward_rows(t, m, v, a);
+            touched = true;
         }
+        if (touched)
+            scatter(t, s, yv);
         for (std::int64_t col = s.first; col < s.last; ++col)
             yv[col] /= lx[lp[col]];
     }
@@ -369,9 +544,12 @@ void CholmodSolver::Impl::forward(double* yv, const std::vector<std::int64_t>& i
 void CholmodSolver::Impl::backward(double* yv, const std::vector<std::int64_t>& ids) const {
     const auto* lp = static_cast<const std::int64_t*>(L->p);
     const auto* lx = static_cast<const double*>(L->x);
+    std::vector<double> tv(static_cast<std::size_t>(max_shared));
+    double* t = tv.data();
     for (auto it = ids.rbegin(); it != ids.rend(); ++it) {
         const Supernode& s = sn[std::size_t(*it)];
-        // The shared rows first, four columns at a time: y_c −= Σ_r L_rc x_r.
+        // The shared rows first, gathered once, then four columns at a time: y_c −= Σ_r L_rc x_r.
+        const std::int64_t m = gather(yv, s, t);
         for (std::int64_t col = s.first; col < s.last; col += 4) {
             const int w = int(std::min<std::int64_t>(4, s.last - col));
             const double* v[4];
@@ -379,31 +557,106 @@ void CholmodSolver::Impl::backward(double* yv, const std::vector<std::int64_t>& 
                 const std::int64_t ci = col + std::min(i, w - 1);
                 v[i] = lx + lp[ci] + 1 + (s.last - 1 - ci);
             }
-            double sum[4] = {0, 0, 0, 0};
-            for (std::int64_t r = s.run_begin; r < s.run_end; ++r) {
-                const double* x = yv + run_row[r];
-                const std::int32_t len = run_len[r];
-                for (std::int32_t k = 0; k < len; ++k) {
-                    sum[0] += v[0][k] * x[k];
-                    sum[1] += v[1][k] * x[k];
-                    sum[2] += v[2][k] * x[k];
-                    sum[3] += v[3][k] * x[k];
-                }
-                for (int i = 0; i < 4; ++i)
-                    v[i] += len;
-            }
+            double sum[4];
+            backward_rows(t, m, v, sum);
             for (int i = 0; i < w; ++i)
                 yv[col + i] -= sum[i];
         }
         // Within the supernode, backwards.
-        for (std::int64_t col = s.last - 1; col >= s.first; --col) {
-            const double* v = lx + lp[col] + 1;
-            double sum = 0;
-            for (std::int64_t r = col + 1; r < s.last; ++r)
-                sum += *v++ * yv[r];
-            yv[col] -= sum;
+        // Within the supernode, backwards, in the forward solve's groups of four columns: the
+        // products with the rows below the group, then the group's own triangle.
+        for (std::int64_t g = s.first + (s.last - 1 - s.first) / 4 * 4; g >= s.first; g -= 4) {
+            const std::int64_t ge = std::min(g + 4, s.last);
+            if (ge < s.last) {
+                const double* v[4];
+                for (int i = 0; i < 4; ++i) {
+                    const std::int64_t ci = std::min(g + i, ge - 1);
+                    v[i] = lx + lp[ci] + ge - ci;
+                }
+                double sum[4];
+                backward_rows(yv + ge, s.last - ge, v, sum);
+                for (std::int64_t ci = g; ci < ge; ++ci)
+                    yv[ci] -= sum[ci - g];
+            }
+            for (std::int64_t col = ge - 2; col >= g; --col)
+                for (std::int64_t r = col + 1; r < ge; ++r)
+                    yv[col] -= lx[lp[col] + r - col] * yv[r];
         }
     }
+}
+
+bool CholmodSolver::Impl::updown(int k, double sign, const std::vector<std::int64_t>& nz) {
+    // Gill, Golub, Murray & Saunders' method C1 (the one of cholmod_updown), one column at a time
+    // along the union of the terms' paths in the elimination tree (their reach by supernodes, as
+    // in solve_subset), all terms at once per column so that L is read and written once: for a
+    // term with p = w[col] ≠ 0,
+    //   d̄ = d + α p²,  β = p α / d̄,  α ← α d / d̄,  d ← d̄;  below col: w −= p L,  L += β w.
+    // A column where p = 0 is left as it is (d̄ = d, β = 0, α unchanged: exactly the identity).
+    // The pattern of L holds every update (that of the intact lattice), so w fills only rows
+    // of L's columns on the reach.
+    const auto* lp = static_cast<const std::int64_t*>(L->p);
+    auto* lx = static_cast<double*>(L->x);
+    ++stamp;
+    reach.clear();
+    for (const std::int64_t j : nz)
+        for (std::int64_t id = sn_of[j]; id >= 0 && mark[id] != stamp;) {
+            mark[id] = stamp;
+            reach.push_back(id);
+            const Supernode& s = sn[std::size_t(id)];
+            id = s.parent >= 0 ? sn_of[s.parent] : -1;
+        }
+    std::sort(reach.begin(), reach.end());
+    double alpha[kUpdownWidth];
+    std::fill_n(alpha, kUpdownWidth, sign);
+    std::vector<double> buf[kUpdownWidth];
+    for (int t = 0; t < k; ++t)
+        buf[t].resize(std::size_t(max_shared));
+    bool ok = true;
+    for (const std::int64_t id : reach) {
+        const Supernode& s = sn[std::size_t(id)];
+        std::int64_t m = 0;
+        for (int t = 0; t < k; ++t)
+            m = gather(uw[t].data(), s, buf[t].data());
+        for (std::int64_t col = s.first; col < s.last && ok; ++col) {
+            double p[kUpdownWidth], beta[kUpdownWidth];
+            double* wr[kUpdownWidth]; // the rows below col within the supernode
+            double* ws[kUpdownWidth]; // the shared rows (gathered)
+            int a = 0;
+            double& d = lx[lp[col]];
+            for (int t = 0; t < k; ++t) {
+                const double pt = uw[t][col];
+                if (pt == 0.0)
+                    continue;
+                const double dbar = d + alpha[t] * pt * pt;
+                if (!(dbar > 0.0)) {
+                    ok = false;
+                    break;
+                }
+                beta[a] = pt * alpha[t] / dbar;
+                alpha[t] *= d / dbar;
+                d = dbar;
+                p[a] = pt;
+                wr[a] = uw[t].data() + col + 1;
+                ws[a] = buf[t].data();
+                ++a;
+            }
+            if (!ok || a == 0)
+                continue;
+            double* v = lx + lp[col] + 1;
+            updown_rows(v, s.last - 1 - col, wr, p, beta, a);
+            updown_rows(v + (s.last - 1 - col), m, ws, p, beta, a);
+        }
+        for (int t = 0; t < k; ++t)
+            scatter(buf[t].data(), s, uw[t].data());
+        if (!ok)
+            break;
+    }
+    // The work vectors back to zero: every row they filled is a column on the reach.
+    for (const std::int64_t id : reach)
+        for (int t = 0; t < k; ++t)
+            std::fill(uw[t].begin() + sn[std::size_t(id)].first,
+                      uw[t].begin() + sn[std::size_t(id)].last, 0.0);
+    return ok;
 }
 
 CholmodSolver::CholmodSolver(SolverOptions opt) : impl_(new Impl), opt_(std::move(opt)) {
@@ -553,43 +806,43 @@ void CholmodSolver::solve_subset(const std::vector<double>& b, const std::vector
 
 void CholmodSolver::modify(const std::vector<RankOne>& add, const std::vector<RankOne>& remove,
                            const FreeDofs& f) {
-    cholmod_common& c = impl_->c;
+    if (!can_solve_subset())
+        throw std::logic_error("modify needs an updatable (simplicial LDLᵀ) factor");
+    Impl& im = *impl_;
     const auto t0 = std::chrono::steady_clock::now();
-    // Columns √|coef|·v in the factor's permuted numbering, grouped by direction.
-    std::vector<std::pair<const RankOne*, bool>> up, down;
+    im.prepare();
+    if (im.uw[0].size() != im.y.size())
+        for (std::vector<double>& w : im.uw)
+            w.assign(im.y.size(), 0.0);
+    // Columns √|coef|·v in the factor's permuted numbering, grouped by direction, kUpdownWidth at a
+    // time (Impl::updown); updates before downdates.
+    std::vector<const RankOne*> up, down;
     for (const RankOne& t : add)
-        (t.coef >= 0 ? up : down).push_back({&t, true});
+        (t.coef >= 0 ? up : down).push_back(&t);
     for (const RankOne& t : remove)
-        (t.coef >= 0 ? down : up).push_back({&t, false});
-    auto apply = [&](const std::vector<std::pair<const RankOne*, bool>>& cols, int update) {
-        if (cols.empty())
-            return;
-        std::vector<std::int64_t> cp{0}, ri;
-        std::vector<double> cx;
-        for (const auto& [t, unused] : cols) {
-            (void)unused;
-            const double s = std::sqrt(std::abs(t->coef));
-            std::vector<std::pair<std::int64_t, double>> e;
-            for (int k = 0; k < t->size; ++k) {
-                const std::int64_t r = f.index[t->dof[k]];
-                if (r >= 0 && t->val[k] != 0.0)
-                    e.push_back({impl_->inv_perm[r], s * t->val[k]});
+        (t.coef >= 0 ? down : up).push_back(&t);
+    std::vector<std::int64_t> nz;
+    auto apply = [&](const std::vector<const RankOne*>& cols, double sign) {
+        for (std::size_t g = 0; g < cols.size(); g += kUpdownWidth) {
+            const int k = int(std::min<std::size_t>(kUpdownWidth, cols.size() - g));
+            nz.clear();
+            for (int c = 0; c < k; ++c) {
+                const RankOne& t = *cols[g + std::size_t(c)];
+                const double s = std::sqrt(std::abs(t.coef));
+                for (int q = 0; q < t.size; ++q)
+                    if (const std::int64_t r = f.index[t.dof[q]]; r >= 0 && t.val[q] != 0.0) {
+                        const std::int64_t j = im.inv_perm[r];
+                        im.uw[c][std::size_t(j)] += s * t.val[q];
+                        nz.push_back(j);
+                    }
             }
-            std::sort(e.begin(), e.end());
-            for (const auto& [r, v] : e) {
-                ri.push_back(r);
-                cx.push_back(v);
-            }
-            cp.push_back(std::int64_t(ri.size()));
+            if (!im.updown(k, sign, nz))
+                throw std::runtime_error("update/downdate: the factor lost positive definiteness");
+            stats_.updates += k;
         }
-        cholmod_sparse C = sparse_view(std::size_t(f.size()), cols.size(), cp.data(), ri.data(),
-                                       cx.data(), ri.size(), 0);
-        if (!cholmod_l_updown(update, &C, impl_->L, &c) || c.status != CHOLMOD_OK)
-            throw std::runtime_error("CHOLMOD update/downdate failed");
-        stats_.updates += long(cols.size());
     };
-    apply(up, 1);
-    apply(down, 0);
+    apply(up, 1.0);
+    apply(down, -1.0);
     stats_.update_s += seconds_since(t0);
 }
 

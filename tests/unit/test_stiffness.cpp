@@ -408,6 +408,65 @@ TEST(Stiffness, OwnSolvesMatchCholmodAndSubsetSolvesAreExact) {
     }
     ASSERT_EQ(broken, 12);
     check(qs::assemble(model, f, 0.0), "after rank-one updates");
+    // Twelve more in one call, as the sequential solver applies a round's face changes: more
+    // terms than one pass over L takes, in both directions.
+    old_terms.clear();
+    new_terms.clear();
+    for (std::size_t p = 5; p < model.pairs() && broken < 24; p += 11) {
+        if (!model.bonded(p) || lat.body[std::size_t(model.pair_i(p))] != half_space ||
+            lat.body[std::size_t(model.pair_j(p))] != half_space)
+            continue;
+        for (auto* out : {&old_terms, &new_terms}) {
+            if (out == &new_terms)
+                model.unbond(p, qs::Face::open);
+            for (int k = 0, m = model.pair_terms(p, t); k < m; ++k)
+                out->push_back(t[k]);
+            for (const int e : {model.pair_i(p), model.pair_j(p)})
+                for (int k = 0, m = model.element_terms(e, t); k < m; ++k)
+                    out->push_back(t[k]);
+        }
+        ++broken;
+    }
+    ASSERT_EQ(broken, 24);
+    ASSERT_GT(old_terms.size(), 16u);
+    ours.modify(new_terms, old_terms, f);
+    check(qs::assemble(model, f, 0.0), "after rank-one updates in one call");
+}
+
+// (f) A downdate that would leave the matrix indefinite is refused (CholmodSolver::modify
+// throws; the sequential solver then factorises afresh), and a new factorisation is sound.
+TEST(Stiffness, DowndateThatLosesDefinitenessThrows) {
+    Experiment ex = small_punch(1.0);
+    qs::StaticModel model(*ex.sim);
+    qs::FreeDofs f(model);
+    const qs::SparseUpper a = qs::assemble(model, f, 0.0);
+    qs::CholmodSolver s;
+    s.factorize(a);
+    // Remove twice a diagonal entry's stiffness from its DOF: K − 2 K_ii e eᵀ has
+    // eᵀ (K − 2 K_ii e eᵀ) e = −K_ii < 0.
+    int dof = -1;
+    for (int g = 0; g < int(model.dofs()) && dof < 0; ++g)
+        if (f.index[std::size_t(g)] >= 0)
+            dof = g;
+    ASSERT_GE(dof, 0);
+    const std::int64_t k = f.index[std::size_t(dof)];
+    double kii = 0;
+    for (std::int64_t q = a.col_ptr[k]; q < a.col_ptr[k + 1]; ++q)
+        if (a.row[q] == k)
+            kii = a.val[q];
+    ASSERT_GT(kii, 0.0);
+    qs::RankOne t;
+    t.coef = 2 * kii;
+    t.add(dof, 1.0);
+    EXPECT_THROW(s.modify({}, {t}, f), std::runtime_error);
+    s.factorize(a);
+    std::vector<double> b(std::size_t(a.n), 1.0), x, kx;
+    s.solve(b, x);
+    qs::multiply_upper(a, x, kx);
+    double r = 0;
+    for (std::size_t q = 0; q < b.size(); ++q)
+        r = std::max(r, std::abs(kx[q] - b[q]));
+    EXPECT_LT(r, 1e-6); // |b| = 1 per entry; a sound factor leaves round-off (cond·ε ≈ 1e-11)
 }
 
 } // namespace
