@@ -57,10 +57,8 @@ Sla::~Sla() {
 }
 
 void Sla::set_zone(std::vector<std::uint8_t> zone, std::vector<std::uint8_t> inner_zone) {
-    wait_check();         // it reads the zone's condensation
-    check_xf_ = {};       // a batch of full vectors: not held through the new factorisation
-    pending_new_.clear(); // the new factorisations are built from the model's faces
-    pending_old_.clear();
+    wait_check();   // it reads the zone's condensation
+    check_xf_ = {}; // a batch of full vectors: not held through the new factorisation
     warned_ = ~std::size_t(0);
     gcr_.open = false;
     cond_.reset(); // its factor first: the new one may be large
@@ -84,8 +82,6 @@ void Sla::set_inner_zone(std::vector<std::uint8_t> inner_zone) {
         throw std::logic_error("qs::Sla: an inner zone needs a zone");
     wait_check();
     gcr_.open = false;
-    pending_new_.clear(); // the new factorisation is built from the model's faces
-    pending_old_.clear();
     if (outer_.cond) { // back to the zone's level first
         swap_level(outer_);
         outer_ = Level{};
@@ -277,9 +273,6 @@ void Sla::setup_inner() {
 }
 
 void Sla::refactorize() {
-    // The factor is built from the model's faces: any pending terms are in it.
-    pending_new_.clear();
-    pending_old_.clear();
     if (!cond_) {
         solver_.factorize(assemble(model_, free_, reg_));
     } else {

@@ -269,6 +269,22 @@ struct CholmodSolver::Impl {
     /// positive (L is then partly modified: factorise afresh). nz: the positions of the columns'
     /// nonzeros.
     bool updown(int k, double sign, const std::vector<std::int64_t>& nz);
+    /// reach ← the supernodes of the positions that each_position(add) passes to add, and their
+    /// ancestors (every row of a column is an ancestor; the parent of a supernode is that of its
+    /// smallest shared row), ascending: descendants before ancestors.
+    template <class Each> void find_reach(Each&& each_position) {
+        ++stamp;
+        reach.clear();
+        each_position([&](std::int64_t j) {
+            for (std::int64_t id = sn_of[j]; id >= 0 && mark[id] != stamp;) {
+                mark[id] = stamp;
+                reach.push_back(id);
+                const Supernode& s = sn[std::size_t(id)];
+                id = s.parent >= 0 ? sn_of[s.parent] : -1;
+            }
+        });
+        std::sort(reach.begin(), reach.end());
+    }
     /// t ← yv at the shared rows of s (in order); returns their number.
     std::int64_t gather(const double* yv, const Supernode& s, double* t) const {
         std::int64_t m = 0;
@@ -480,6 +496,17 @@ __attribute__((target_clones("avx2", "default"))) void updown_rows(double* lv, s
 
 #pragma GCC diagnostic pop
 
+/// v[i] ← the values of column g + i of L from row `row` on (lp[ci] + row − ci), for the columns
+/// g … ge − 1 of a group of at most four; the missing ones repeat the last (their factor or
+/// product is not used).
+void group_columns(const double* lx, const std::int64_t* lp, std::int64_t g, std::int64_t ge,
+                   std::int64_t row, const double* v[4]) {
+    for (int i = 0; i < 4; ++i) {
+        const std::int64_t ci = std::min(g + i, ge - 1);
+        v[i] = lx + lp[ci] + row - ci;
+    }
+}
+
 } // namespace
 
 void CholmodSolver::Impl::forward(double* yv, const std::vector<std::int64_t>& ids) const {
@@ -501,41 +528,32 @@ void CholmodSolver::Impl::forward(double* yv, const std::vector<std::int64_t>& i
                 break;
             const double* v[4];
             double a[4] = {0, 0, 0, 0};
-            for (int i = 0; i < 4; ++i) {
-                const std::int64_t ci = std::min(g + i, ge - 1);
-                v[i] = lx + lp[ci] + ge - ci;
-                a[i] = g + i < ge ? yv[ci] : 0.0;
-            }
+            group_columns(lx, lp, g, ge, ge, v);
+            for (std::int64_t ci = g; ci < ge; ++ci)
+                a[ci - g] = yv[ci];
             forward_rows(yv + ge, s.last - ge, v, a);
         }
         // The shared rows, gathered once, then four columns at a time (each column's values
-        // follow its rows within the supernode).
+        // follow its rows within the supernode); nothing to add when the supernode's values are
+        // all zero (a subset solve's zeros).
         bool nonzero = false;
         for (std::int64_t col = s.first; col < s.last; ++col)
             nonzero = nonzero || yv[col] != 0.0;
-        if (!nonzero) { // (a subset solve's zeros: nothing to add to the shared rows)
-            for (std::int64_t col = s.first; col < s.last; ++col)
-                yv[col] /= lx[lp[col]];
-            continue;
-        }
-        const std::int64_t m = gather(yv, s, t);
-        bool touched = false;
-        for (std::int64_t col = s.first; col < s.last; col += 4) {
-            const int w = int(std::min<std::int64_t>(4, s.last - col));
-            const double* v[4];
-            double a[4] = {0, 0, 0, 0};
-            for (int i = 0; i < 4; ++i) {
-                const std::int64_t ci = col + std::min(i, w - 1);
-                v[i] = lx + lp[ci] + 1 + (s.last - 1 - ci);
-                a[i] = i < w ? yv[ci] : 0.0;
+        if (nonzero) {
+            const std::int64_t m = gather(yv, s, t);
+            for (std::int64_t g = s.first; g < s.last; g += 4) {
+                const std::int64_t ge = std::min(g + 4, s.last);
+                const double* v[4];
+                double a[4] = {0, 0, 0, 0};
+                group_columns(lx, lp, g, ge, s.last, v);
+                for (std::int64_t ci = g; ci < ge; ++ci)
+                    a[ci - g] = yv[ci];
+                if (a[0] == 0.0 && a[1] == 0.0 && a[2] == 0.0 && a[3] == 0.0)
+                    continue;
+                forward_rows(t, m, v, a);
             }
-            if (a[0] == 0.0 && a[1] == 0.0 && a[2] == 0.0 && a[3] == 0.0)
-                continue;
-            forward_rows(t, m, v, a);
-            touched = true;
-        }
-        if (touched)
             scatter(t, s, yv);
+        }
         for (std::int64_t col = s.first; col < s.last; ++col)
             yv[col] /= lx[lp[col]];
     }
@@ -550,29 +568,22 @@ void CholmodSolver::Impl::backward(double* yv, const std::vector<std::int64_t>& 
         const Supernode& s = sn[std::size_t(*it)];
         // The shared rows first, gathered once, then four columns at a time: y_c −= Σ_r L_rc x_r.
         const std::int64_t m = gather(yv, s, t);
-        for (std::int64_t col = s.first; col < s.last; col += 4) {
-            const int w = int(std::min<std::int64_t>(4, s.last - col));
+        for (std::int64_t g = s.first; g < s.last; g += 4) {
+            const std::int64_t ge = std::min(g + 4, s.last);
             const double* v[4];
-            for (int i = 0; i < 4; ++i) {
-                const std::int64_t ci = col + std::min(i, w - 1);
-                v[i] = lx + lp[ci] + 1 + (s.last - 1 - ci);
-            }
+            group_columns(lx, lp, g, ge, s.last, v);
             double sum[4];
             backward_rows(t, m, v, sum);
-            for (int i = 0; i < w; ++i)
-                yv[col + i] -= sum[i];
+            for (std::int64_t ci = g; ci < ge; ++ci)
+                yv[ci] -= sum[ci - g];
         }
-        // Within the supernode, backwards.
         // Within the supernode, backwards, in the forward solve's groups of four columns: the
         // products with the rows below the group, then the group's own triangle.
         for (std::int64_t g = s.first + (s.last - 1 - s.first) / 4 * 4; g >= s.first; g -= 4) {
             const std::int64_t ge = std::min(g + 4, s.last);
             if (ge < s.last) {
                 const double* v[4];
-                for (int i = 0; i < 4; ++i) {
-                    const std::int64_t ci = std::min(g + i, ge - 1);
-                    v[i] = lx + lp[ci] + ge - ci;
-                }
+                group_columns(lx, lp, g, ge, ge, v);
                 double sum[4];
                 backward_rows(yv + ge, s.last - ge, v, sum);
                 for (std::int64_t ci = g; ci < ge; ++ci)
@@ -596,16 +607,10 @@ bool CholmodSolver::Impl::updown(int k, double sign, const std::vector<std::int6
     // of L's columns on the reach.
     const auto* lp = static_cast<const std::int64_t*>(L->p);
     auto* lx = static_cast<double*>(L->x);
-    ++stamp;
-    reach.clear();
-    for (const std::int64_t j : nz)
-        for (std::int64_t id = sn_of[j]; id >= 0 && mark[id] != stamp;) {
-            mark[id] = stamp;
-            reach.push_back(id);
-            const Supernode& s = sn[std::size_t(id)];
-            id = s.parent >= 0 ? sn_of[s.parent] : -1;
-        }
-    std::sort(reach.begin(), reach.end());
+    find_reach([&](auto&& add) {
+        for (const std::int64_t j : nz)
+            add(j);
+    });
     double alpha[kUpdownWidth];
     std::fill_n(alpha, kUpdownWidth, sign);
     std::vector<double> buf[kUpdownWidth];
@@ -770,20 +775,13 @@ void CholmodSolver::solve_subset(const std::vector<double>& b, const std::vector
     const auto* perm = static_cast<const std::int64_t*>(im.L->Perm);
     const auto* lnz = static_cast<const std::int64_t*>(im.L->nz);
     im.prepare();
-    // The reach: the supernodes of the set's columns and their ancestors (every row of a column
-    // is an ancestor; the parent of a supernode is that of its smallest shared row). Whole
-    // supernodes are solved, in the full solve's order: on the reach the operations are those of
-    // the full solve, which outside it only adds exact zeros.
-    ++im.stamp;
-    im.reach.clear();
-    for (const std::int64_t k : set)
-        for (std::int64_t t = im.sn_of[im.inv_perm[k]]; t >= 0 && im.mark[t] != im.stamp;) {
-            im.mark[t] = im.stamp;
-            im.reach.push_back(t);
-            const Impl::Supernode& s = im.sn[std::size_t(t)];
-            t = s.parent >= 0 ? im.sn_of[s.parent] : -1;
-        }
-    std::sort(im.reach.begin(), im.reach.end()); // descendants before ancestors
+    // The reach: the supernodes of the set's columns and their ancestors. Whole supernodes are
+    // solved, in the full solve's order: on the reach the operations are those of the full
+    // solve, which outside it only adds exact zeros.
+    im.find_reach([&](auto&& add) {
+        for (const std::int64_t k : set)
+            add(im.inv_perm[k]);
+    });
     double* y = im.y.data();
     for (const std::int64_t t : im.reach)
         for (std::int64_t c = im.sn[t].first; c < im.sn[t].last; ++c)
