@@ -70,9 +70,11 @@ add_library(mcafrac_static
   src/static/incremental.cpp
 )
 target_link_libraries(mcafrac_static PUBLIC mcafrac_core ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY} BLAS::BLAS)
-# The solves' kernels are compiled for AVX2 and for the baseline (target_clones) and must round
-# alike: no contraction of a multiply and an add into an FMA.
-set_source_files_properties(src/static/solver.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# The solves' kernels (solver.cpp) and the static model's loops (stiffness.cpp) are compiled for
+# AVX2 or FMA and for the baseline (target_clones) and must round alike: no contraction of a
+# multiply and an add into an FMA (the model's explicit std::fma is the only one).
+set_source_files_properties(src/static/solver.cpp src/static/stiffness.cpp PROPERTIES
+                            COMPILE_OPTIONS -ffp-contract=off)
 
 # Application library: configuration, outputs, the run driver and the verification cases.
 add_library(mcafrac_app

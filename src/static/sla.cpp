@@ -137,6 +137,7 @@ void Sla::setup_zone() {
         k0_tt = restrict_upper(k0, tmap, nt);
     }
     d0_ = add_upper(cond_->schur(), 1.0, k0_tt, -1.0);
+    d0_product_ = SymmetricProduct(d0_);
     for (std::int64_t k = 0; k < nt; ++k)
         if (cond_->t_free()[k] != free_.index[tdofs_.global[k]])
             throw std::logic_error("qs::Sla: T numbering mismatch");
@@ -164,6 +165,7 @@ void Sla::swap_level(Level& other) {
     std::swap(op_region_, other.op_region);
     std::swap(state_region_, other.state_region);
     std::swap(d0_, other.d0);
+    std::swap(d0_product_, other.d0_product);
     std::swap(b0_t_, other.b0_t);
     std::swap(variable_, other.variable);
     std::swap(variable_list_, other.variable_list);
@@ -263,6 +265,7 @@ void Sla::setup_inner() {
         if (outer_.tdofs.global[cond_->t_free()[k]] != tdofs_.global[k])
             throw std::logic_error("qs::Sla: inner T numbering mismatch");
     d0_ = add_upper(cond_->schur(), 1.0, k2, -1.0);
+    d0_product_ = SymmetricProduct(d0_);
     load_norm_ = std::sqrt(b1_norm);
     b0_t_.resize(std::size_t(n2));
     for (std::int64_t k = 0; k < n2; ++k)
@@ -391,7 +394,7 @@ void Sla::linear_solve(bool tight) {
         model_.apply(zero_u_, kv, work_, op_region_);
         for (std::int64_t k = 0; k < nf; ++k)
             zero_u_[tdofs_.global[k]] = 0.0;
-        multiply_upper(d0_, v, dv);
+        d0_product_.multiply(v, dv);
         for (std::int64_t k = 0; k < nf; ++k)
             out[k] = dv[k] + kv[tdofs_.global[k]] + regularization(model_, tdofs_, k, reg_) * v[k];
     };
@@ -756,7 +759,10 @@ void Sla::finish_zone_solve() {
         std::vector<double> xt(static_cast<std::size_t>(nt));
         for (std::int64_t k = 0; k < nt; ++k)
             xt[k] = u_[tdofs_.global[k]];
-        cond_->expand(xt, x1);
+        {
+            const ScopeTimer timer(times_.inner_expand);
+            cond_->expand(xt, x1);
+        }
         for (std::int64_t k = 0; k < t1.size(); ++k)
             u_[t1.global[k]] = x1[k];
         const ScopeTimer timer(times_.state);

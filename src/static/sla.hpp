@@ -107,6 +107,9 @@ struct SlaTimes {
                            ///< states, criteria of the pairs outside, support reactions); on the
                            ///< second thread when the checks run beside the solves
     double check_wait = 0; ///< time the solves waited for a check running beside them
+    /// Back substitutions of the inner level (the zone's solution from the inner one, every
+    /// solve), over all inner zones of the run.
+    double inner_expand = 0;
 };
 
 class Sla {
@@ -323,6 +326,7 @@ private:
         FreeDofs tdofs;
         Region op_region, state_region;
         SparseUpper d0;
+        SymmetricProduct d0_product;
         std::vector<double> b0_t;
         std::vector<std::uint8_t> variable;
         std::vector<int> variable_list;
@@ -411,8 +415,9 @@ private:
     Region op_region_, state_region_; ///< cores: the T elements, the zone elements
     SparseUpper
         d0_; ///< S − K_TT(faces at condensation, regularised), T numbering: S' = d0_ + K_TT(now)
-    std::vector<double> b0_t_;   ///< T part of −K u₁ at the condensation
-    std::vector<double> zero_u_; ///< all-zero DOF vector, written and reset on T only
+    SymmetricProduct d0_product_; ///< d0_ for the operator's products (its dense Γ block)
+    std::vector<double> b0_t_;    ///< T part of −K u₁ at the condensation
+    std::vector<double> zero_u_;  ///< all-zero DOF vector, written and reset on T only
     LinearState work_;
     std::vector<double> u1_;           ///< the unit displacement (prescribed DOFs; per DOF)
     std::vector<double> ku_, kv_, uu_; ///< work vectors of linear_solve (per DOF)

@@ -650,10 +650,10 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     j["setup_seconds"] = t_setup;
     j["solver_seconds"] = solver_json(st);
     j["sla_seconds"] = {
-        {"operator", sla.times().op},          {"operator_applications", sla.times().ops},
-        {"friction", sla.times().friction},    {"state", sla.times().state},
-        {"criteria", sla.times().criteria},    {"check", sla.times().check},
-        {"check_wait", sla.times().check_wait}};
+        {"operator", sla.times().op},           {"operator_applications", sla.times().ops},
+        {"friction", sla.times().friction},     {"state", sla.times().state},
+        {"criteria", sla.times().criteria},     {"check", sla.times().check},
+        {"check_wait", sla.times().check_wait}, {"inner_expand", sla.times().inner_expand}};
     j["factor_nonzeros"] = st.nnz_factor;
     j["cholmod_peak_bytes"] = st.peak_bytes;
     if (const qs::Condensation* c = sla.condensation()) {

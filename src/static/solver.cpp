@@ -444,33 +444,39 @@ backward_rows(const double* t, std::int64_t m, const double* const* vin, double*
 
 /// The rank-one transformations of one column of L over m contiguous rows, for the K ≤ 8 terms
 /// whose work vectors w[t] have a nonzero at the column (method C1, Impl::updown): per row, in
-/// the order t = 0 … K − 1, w_t −= p_t L; L += β_t w_t.
+/// the order t = 0 … K − 1, with w the row's value before the term,
+///   L_t = γ_t L_{t−1} + β_t w,   w ← w − p_t L_{t−1}    (γ_t = d/d̄ = 1 − β_t p_t).
+/// That is C1's L += β (w − p L) with its factor 1 − β p taken exactly as d/d̄; the chain from
+/// one term's L to the next is then one product and one sum instead of two of each, which is
+/// what limits this loop (the rows are in cache).
 template <int K>
 [[gnu::always_inline]] inline void updown_rows_k(double* __restrict lv, std::int64_t m,
                                                  double* const* w, const double* p,
-                                                 const double* beta) {
+                                                 const double* beta, const double* gamma) {
     double* __restrict wt[K];
-    V4 pv[K], bv[K];
+    V4 pv[K], bv[K], gv[K];
     for (int t = 0; t < K; ++t) {
         wt[t] = w[t];
         pv[t] = V4{p[t], p[t], p[t], p[t]};
         bv[t] = V4{beta[t], beta[t], beta[t], beta[t]};
+        gv[t] = V4{gamma[t], gamma[t], gamma[t], gamma[t]};
     }
     std::int64_t q = 0;
     for (; q + 4 <= m; q += 4) {
         V4 l = load4(lv + q);
         for (int t = 0; t < K; ++t) {
-            const V4 x = load4(wt[t] + q) - pv[t] * l;
-            l += bv[t] * x;
-            store4(wt[t] + q, x);
+            const V4 wv = load4(wt[t] + q);
+            store4(wt[t] + q, wv - pv[t] * l);
+            l = gv[t] * l + bv[t] * wv;
         }
         store4(lv + q, l);
     }
     for (; q < m; ++q) {
         double l = lv[q];
         for (int t = 0; t < K; ++t) {
-            wt[t][q] -= p[t] * l;
-            l += beta[t] * wt[t][q];
+            const double wv = wt[t][q];
+            wt[t][q] = wv - p[t] * l;
+            l = gamma[t] * l + beta[t] * wv;
         }
         lv[q] = l;
     }
@@ -480,18 +486,17 @@ template <int K>
 template <int K>
 [[gnu::always_inline]] inline void updown_rows_upto(int k, double* lv, std::int64_t m,
                                                     double* const* w, const double* p,
-                                                    const double* beta) {
+                                                    const double* beta, const double* gamma) {
     if constexpr (K > 1)
         if (k < K)
-            return updown_rows_upto<K - 1>(k, lv, m, w, p, beta);
-    updown_rows_k<K>(lv, m, w, p, beta);
+            return updown_rows_upto<K - 1>(k, lv, m, w, p, beta, gamma);
+    updown_rows_k<K>(lv, m, w, p, beta, gamma);
 }
 
-__attribute__((target_clones("avx2", "default"))) void updown_rows(double* lv, std::int64_t m,
-                                                                   double* const* w,
-                                                                   const double* p,
-                                                                   const double* beta, int k) {
-    updown_rows_upto<kUpdownWidth>(k, lv, m, w, p, beta);
+__attribute__((target_clones("avx2", "default"))) void
+updown_rows(double* lv, std::int64_t m, double* const* w, const double* p, const double* beta,
+            const double* gamma, int k) {
+    updown_rows_upto<kUpdownWidth>(k, lv, m, w, p, beta, gamma);
 }
 
 #pragma GCC diagnostic pop
@@ -508,6 +513,94 @@ void group_columns(const double* lx, const std::int64_t* lp, std::int64_t g, std
 }
 
 } // namespace
+
+SymmetricProduct::SymmetricProduct(const SparseUpper& a, std::int64_t dense_min) : n_(a.n) {
+    // Nonzeros per row of the symmetric matrix (both triangles).
+    std::vector<std::int64_t> count(std::size_t(n_), 0);
+    for (std::int64_t col = 0; col < n_; ++col)
+        for (std::int64_t q = a.col_ptr[col]; q < a.col_ptr[col + 1]; ++q)
+            if (a.val[q] != 0.0) {
+                ++count[std::size_t(col)];
+                if (a.row[q] != col)
+                    ++count[std::size_t(a.row[q])];
+            }
+    std::vector<std::int64_t> pos(std::size_t(n_), -1);
+    for (std::int64_t k = 0; k < n_; ++k)
+        if (count[std::size_t(k)] > dense_min) {
+            pos[std::size_t(k)] = std::int64_t(dense_idx_.size());
+            dense_idx_.push_back(k);
+        }
+    const std::int64_t nd = std::int64_t(dense_idx_.size());
+    std::int64_t in_block = 0; // nonzeros of the block's upper triangle
+    for (const std::int64_t col : dense_idx_)
+        for (std::int64_t q = a.col_ptr[col]; q < a.col_ptr[col + 1]; ++q)
+            in_block += a.val[q] != 0.0 && pos[std::size_t(a.row[q])] >= 0;
+    if (2 * in_block < nd * (nd + 1) / 2) { // not dense enough: all sparse
+        dense_idx_.clear();
+        pos.assign(std::size_t(n_), -1);
+    }
+    packed_.assign(std::size_t(dense_idx_.size() * (dense_idx_.size() + 1) / 2), 0.0);
+    rest_.n = n_;
+    rest_.col_ptr.assign(std::size_t(n_ + 1), 0);
+    for (std::int64_t col = 0; col < n_; ++col) {
+        for (std::int64_t q = a.col_ptr[col]; q < a.col_ptr[col + 1]; ++q) {
+            const double v = a.val[q];
+            if (v == 0.0)
+                continue;
+            const std::int64_t i = pos[std::size_t(a.row[q])], j = pos[std::size_t(col)];
+            if (i >= 0 && j >= 0) { // i ≤ j: the rows of a column are ≤ it, pos ascends
+                packed_[std::size_t(j * (j + 1) / 2 + i)] = v;
+            } else {
+                rest_.row.push_back(a.row[q]);
+                rest_.val.push_back(v);
+            }
+        }
+        rest_.col_ptr[std::size_t(col + 1)] = std::int64_t(rest_.row.size());
+    }
+}
+
+void SymmetricProduct::multiply(const std::vector<double>& x, std::vector<double>& y) const {
+    multiply_upper(rest_, x, y);
+    const std::int64_t nd = std::int64_t(dense_idx_.size());
+    if (nd == 0)
+        return;
+    xd_.resize(std::size_t(nd));
+    yd_.assign(std::size_t(nd), 0.0);
+    for (std::int64_t k = 0; k < nd; ++k)
+        xd_[std::size_t(k)] = x[std::size_t(dense_idx_[std::size_t(k)])];
+    const double* xd = xd_.data();
+    double* yd = yd_.data();
+    const double* pk = packed_.data();
+    auto column = [&](std::int64_t j) { return pk + j * (j + 1) / 2; };
+    // Four columns g … g + 3 at a time: their rows above g (shared by all four) by the kernels,
+    // yd[0, g) += Σ column·x (forward_rows with −x: exact negations) and yd[column] += the
+    // column's product with xd[0, g); then their own triangle.
+    for (std::int64_t g = 0; g < nd; g += 4) {
+        const std::int64_t ge = std::min(g + 4, nd);
+        if (g > 0) {
+            const double* v[4];
+            double a[4] = {0, 0, 0, 0}, sum[4];
+            for (int i = 0; i < 4; ++i)
+                v[i] = column(std::min(g + i, ge - 1));
+            for (std::int64_t c = g; c < ge; ++c)
+                a[c - g] = -xd[c];
+            forward_rows(yd, g, v, a);
+            backward_rows(xd, g, v, sum);
+            for (std::int64_t c = g; c < ge; ++c)
+                yd[c] += sum[c - g];
+        }
+        for (std::int64_t c = g; c < ge; ++c) {
+            const double* col = column(c);
+            for (std::int64_t r = g; r < c; ++r) {
+                yd[r] += col[r] * xd[c];
+                yd[c] += col[r] * xd[r];
+            }
+            yd[c] += col[c] * xd[c];
+        }
+    }
+    for (std::int64_t k = 0; k < nd; ++k)
+        y[std::size_t(dense_idx_[std::size_t(k)])] += yd[k];
+}
 
 void CholmodSolver::Impl::forward(double* yv, const std::vector<std::int64_t>& ids) const {
     const auto* lp = static_cast<const std::int64_t*>(L->p);
@@ -601,7 +694,9 @@ bool CholmodSolver::Impl::updown(int k, double sign, const std::vector<std::int6
     // along the union of the terms' paths in the elimination tree (their reach by supernodes, as
     // in solve_subset), all terms at once per column so that L is read and written once: for a
     // term with p = w[col] ≠ 0,
-    //   d̄ = d + α p²,  β = p α / d̄,  α ← α d / d̄,  d ← d̄;  below col: w −= p L,  L += β w.
+    //   d̄ = d + α p²,  β = p α / d̄,  γ = d / d̄,  α ← α γ,  d ← d̄;
+    //   below col: L ← γ L + β w, w ← w − p L (both with the old L and w; C1's L += β (w − p L)
+    //   with 1 − β p = γ, updown_rows_k).
     // A column where p = 0 is left as it is (d̄ = d, β = 0, α unchanged: exactly the identity).
     // The pattern of L holds every update (that of the intact lattice), so w fills only rows
     // of L's columns on the reach.
@@ -623,7 +718,7 @@ bool CholmodSolver::Impl::updown(int k, double sign, const std::vector<std::int6
         for (int t = 0; t < k; ++t)
             m = gather(uw[t].data(), s, buf[t].data());
         for (std::int64_t col = s.first; col < s.last && ok; ++col) {
-            double p[kUpdownWidth], beta[kUpdownWidth];
+            double p[kUpdownWidth], beta[kUpdownWidth], gamma[kUpdownWidth];
             double* wr[kUpdownWidth]; // the rows below col within the supernode
             double* ws[kUpdownWidth]; // the shared rows (gathered)
             int a = 0;
@@ -638,7 +733,8 @@ bool CholmodSolver::Impl::updown(int k, double sign, const std::vector<std::int6
                     break;
                 }
                 beta[a] = pt * alpha[t] / dbar;
-                alpha[t] *= d / dbar;
+                gamma[a] = d / dbar;
+                alpha[t] *= gamma[a];
                 d = dbar;
                 p[a] = pt;
                 wr[a] = uw[t].data() + col + 1;
@@ -648,8 +744,8 @@ bool CholmodSolver::Impl::updown(int k, double sign, const std::vector<std::int6
             if (!ok || a == 0)
                 continue;
             double* v = lx + lp[col] + 1;
-            updown_rows(v, s.last - 1 - col, wr, p, beta, a);
-            updown_rows(v + (s.last - 1 - col), m, ws, p, beta, a);
+            updown_rows(v, s.last - 1 - col, wr, p, beta, gamma, a);
+            updown_rows(v + (s.last - 1 - col), m, ws, p, beta, gamma, a);
         }
         for (int t = 0; t < k; ++t)
             scatter(buf[t].data(), s, uw[t].data());
@@ -890,6 +986,9 @@ struct Condensation::Impl {
     /// batch of the zone's full vectors: allocating them afresh faulted in hundreds of MB per
     /// batch at 0.25 mm).
     cholmod_dense *V = nullptr, *W = nullptr, *Y = nullptr, *E = nullptr;
+    std::vector<double> x1, t1; ///< expand_one()'s solution (by position) and gathered rows
+    /// One T solution's R part: x1[0, nr) ← L_RR⁻ᵀ (z_R − L_ΓRᵀ x_Γ), with x1[nr, np) = x_Γ.
+    void expand_one(const std::vector<double>& xt);
     Impl() { cholmod_l_start(&c); }
     ~Impl() {
         for (cholmod_dense** d : {&V, &W, &Y, &E})
@@ -1093,10 +1192,81 @@ Condensation::Condensation(const SparseUpper& k, const std::vector<std::uint8_t>
 
 Condensation::~Condensation() = default;
 
+void Condensation::Impl::expand_one(const std::vector<double>& xt) {
+    // Backward substitution over the supernodes of R only, with x_Γ known (Γ is last and
+    // ancestor-closed): per supernode, the rows below its unknown columns (known values,
+    // gathered once), then its unknown columns' triangle from the end, four columns at a time
+    // (the kernels of the updatable factor's solves). CHOLMOD's Lᵀ solve would also pass over
+    // L_ΓΓ to find x_Γ again from L_ΓΓᵀ x_Γ.
+    const cholmod_factor& F = *L;
+    const auto* super = static_cast<const std::int64_t*>(F.super);
+    const auto* pi = static_cast<const std::int64_t*>(F.pi);
+    const auto* px = static_cast<const std::int64_t*>(F.px);
+    const auto* ls = static_cast<const std::int64_t*>(F.s);
+    const auto* lx = static_cast<const double*>(F.x);
+    x1.resize(std::size_t(np));
+    double* x = x1.data();
+    std::copy(z.begin(), z.begin() + nr, x);
+    for (std::int64_t q = nr; q < np; ++q)
+        x[q] = xt[std::size_t(gamma_t[std::size_t(q - nr)])];
+    t1.resize(std::size_t(np)); // at least the rows of any supernode
+    for (std::int64_t sn = std::int64_t(F.nsuper) - 1; sn >= 0; --sn) {
+        const std::int64_t k1 = super[sn], k2 = super[sn + 1];
+        if (k1 >= nr)
+            continue;                                  // Γ columns: known
+        const std::int64_t kd = std::min(k2, nr) - k1; // unknown columns 0 … kd − 1
+        const std::int64_t nrow = pi[sn + 1] - pi[sn];
+        const double* col0 = lx + px[sn]; // column jj at col0 + jj·nrow, rows 0 … nrow − 1
+        const std::int64_t* rows = ls + pi[sn];
+        // The known rows kd … nrow − 1 of every unknown column.
+        const std::int64_t m = nrow - kd;
+        double* t = t1.data();
+        for (std::int64_t r = 0; r < m; ++r)
+            t[r] = x[rows[kd + r]];
+        for (std::int64_t g = 0; g < kd; g += 4) {
+            const std::int64_t ge = std::min(g + 4, kd);
+            const double* v[4];
+            for (int i = 0; i < 4; ++i)
+                v[i] = col0 + std::min(g + i, ge - 1) * nrow + kd;
+            double sum[4];
+            backward_rows(t, m, v, sum);
+            for (std::int64_t j = g; j < ge; ++j)
+                x[k1 + j] -= sum[j - g];
+        }
+        // The unknown triangle, backwards in groups of four: the rows below the group within
+        // it (solved), then the group's own 4 × 4 triangle and diagonal.
+        for (std::int64_t g = (kd - 1) / 4 * 4; g >= 0; g -= 4) {
+            const std::int64_t ge = std::min(g + 4, kd);
+            if (ge < kd) {
+                const double* v[4];
+                for (int i = 0; i < 4; ++i)
+                    v[i] = col0 + std::min(g + i, ge - 1) * nrow + ge;
+                double sum[4];
+                backward_rows(x + k1 + ge, kd - ge, v, sum);
+                for (std::int64_t j = g; j < ge; ++j)
+                    x[k1 + j] -= sum[j - g];
+            }
+            for (std::int64_t j = ge - 1; j >= g; --j) {
+                const double* cj = col0 + j * nrow;
+                for (std::int64_t r = j + 1; r < ge; ++r)
+                    x[k1 + j] -= cj[r] * x[k1 + r];
+                x[k1 + j] /= cj[j];
+            }
+        }
+    }
+}
+
 void Condensation::expand(const std::vector<double>& xt, std::vector<double>& x_free) {
-    std::vector<std::vector<double>> out;
-    expand({&xt}, out);
-    x_free = std::move(out[0]);
+    Impl& im = *impl_;
+    const auto t0 = std::chrono::steady_clock::now();
+    im.expand_one(xt);
+    x_free.assign(std::size_t(im.n), 0.0);
+    for (std::int64_t q = 0; q < im.nr; ++q)
+        x_free[std::size_t(im.p_free[std::size_t(q)])] = im.x1[std::size_t(q)];
+    for (std::size_t q = 0; q < t_free_.size(); ++q)
+        x_free[std::size_t(t_free_[q])] = xt[q];
+    expand_s_ += seconds_since(t0);
+    ++expansions_;
 }
 
 void Condensation::expand(const std::vector<const std::vector<double>*>& xts,

@@ -47,6 +47,34 @@ SparseUpper add_upper(const SparseUpper& a, double alpha, const SparseUpper& b, 
 /// y = A x for the symmetric A stored as its upper triangle.
 void multiply_upper(const SparseUpper& a, const std::vector<double>& x, std::vector<double>& y);
 
+/// A symmetric matrix held for repeated products y = A x (the correction S − K_TT of a
+/// condensation, docs/quasi_static.md §4.2: nonzero on Γ × Γ only, where it is dense). Built from
+/// the upper triangle: its exact zeros are dropped; the indices with more than kDenseMin
+/// nonzeros in their row, if the block they span is at least half full, form a dense block
+/// stored as packed columns (column j: its rows 0 … j of the block, contiguous) and multiplied by
+/// the solves' four-column kernels; the other nonzeros stay sparse. Results match
+/// multiply_upper to round-off (another order of the sums), the same for every run.
+class SymmetricProduct {
+public:
+    /// A lattice row couples at most 19 elements (57 DOFs): rows with more are a Schur block's.
+    static constexpr std::int64_t kDenseMin = 256;
+    SymmetricProduct() = default;
+    explicit SymmetricProduct(const SparseUpper& a, std::int64_t dense_min = kDenseMin);
+    void multiply(const std::vector<double>& x, std::vector<double>& y) const;
+    std::int64_t size() const { return n_; }
+    /// Indices of the dense block (ascending; empty when there is none).
+    const std::vector<std::int64_t>& dense_indices() const { return dense_idx_; }
+    /// Nonzeros kept sparse.
+    std::int64_t sparse_nonzeros() const { return std::int64_t(rest_.val.size()); }
+
+private:
+    std::int64_t n_ = 0;
+    SparseUpper rest_;
+    std::vector<std::int64_t> dense_idx_;
+    std::vector<double> packed_; ///< column j of the block at j (j + 1) / 2, rows 0 … j
+    mutable std::vector<double> xd_, yd_;
+};
+
 struct SolverOptions {
     std::string ordering = "metis"; ///< "metis" | "amd" | "auto" (CHOLMOD's choice)
     bool supernodal = true;         ///< supernodal initial factorisation (else simplicial)

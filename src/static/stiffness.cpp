@@ -8,6 +8,15 @@
 
 namespace mcafrac::qs {
 
+// The law's std::fma (step_ops.hpp, pair_law.hpp) is a call into libm on the baseline x86-64;
+// the hot loops below are also compiled with the FMA instruction and chosen when the program
+// loads. Both round once (fma is exact before its rounding), so the results are the same bits.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define MCAFRAC_FMA_CLONES __attribute__((target_clones("fma", "default")))
+#else
+#define MCAFRAC_FMA_CLONES
+#endif
+
 double free_face_factor(double occupancy, const LawConstants& law) {
     double vol = 0, dvol = 0, a = 0;
     ops::predictor_element(1.0, occupancy, law, vol, dvol, a);
@@ -89,7 +98,8 @@ template <class F> void for_each_index(const std::vector<int>* list, std::size_t
 
 } // namespace
 
-void StaticModel::evaluate(const std::vector<double>& u, LinearState& s, const Region* r) const {
+MCAFRAC_FMA_CLONES void StaticModel::evaluate(const std::vector<double>& u, LinearState& s,
+                                              const Region* r) const {
     if (!r) {
         s.vol.assign(n_, 0.0);
         s.a.assign(n_, 0.0);
@@ -134,8 +144,8 @@ void StaticModel::evaluate(const std::vector<double>& u, LinearState& s, const R
     });
 }
 
-void StaticModel::internal_forces(const LinearState& s, std::vector<double>& f,
-                                  const Region* r) const {
+MCAFRAC_FMA_CLONES void StaticModel::internal_forces(const LinearState& s, std::vector<double>& f,
+                                                     const Region* r) const {
     if (!r)
         f.assign(3 * n_, 0.0);
     else
@@ -173,8 +183,8 @@ void StaticModel::apply(const std::vector<double>& u, std::vector<double>& ku, L
             ku[3 * e + c] = -ku[3 * e + c];
 }
 
-void StaticModel::element_tensors(const LinearState& s, std::vector<Stress>& out,
-                                  const Region* r) const {
+MCAFRAC_FMA_CLONES void StaticModel::element_tensors(const LinearState& s, std::vector<Stress>& out,
+                                                     const Region* r) const {
     if (!r)
         out.assign(n_, Stress{});
     else

@@ -9,7 +9,9 @@
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 namespace mcafrac {
@@ -467,6 +469,73 @@ TEST(Stiffness, DowndateThatLosesDefinitenessThrows) {
     for (std::size_t q = 0; q < b.size(); ++q)
         r = std::max(r, std::abs(kx[q] - b[q]));
     EXPECT_LT(r, 1e-6); // |b| = 1 per entry; a sound factor leaves round-off (cond·ε ≈ 1e-11)
+}
+
+// SymmetricProduct (the operator's product with S − K_TT, docs/quasi_static.md §4.2): on a
+// condensation's correction it finds Γ × Γ as its dense block, with nothing left sparse (the
+// correction is exactly zero elsewhere: those rows of S are K's), and multiplies to round-off of
+// multiply_upper; without a dense block (a lattice's K, or a threshold above Γ) it is
+// multiply_upper, bit for bit.
+TEST(Stiffness, SymmetricProductOfASchurCorrection) {
+    Experiment ex = small_punch(1.0);
+    qs::StaticModel model(*ex.sim);
+    qs::FreeDofs f(model);
+    const qs::SparseUpper a = qs::assemble(model, f, 0.0);
+    const auto& xr = ex.sim->el.x_ref;
+    const auto [lo, hi] = std::minmax_element(xr.begin(), xr.end());
+    std::vector<std::uint8_t> in_t(std::size_t(a.n), 0);
+    std::vector<std::int64_t> tmap(std::size_t(a.n), -1);
+    std::int64_t nt = 0;
+    for (std::int64_t k = 0; k < a.n; ++k) {
+        const double x = xr[std::size_t(f.global[std::size_t(k)] / 3)];
+        if (x > *lo + (*hi - *lo) / 3 && x < *hi - (*hi - *lo) / 3) {
+            in_t[std::size_t(k)] = 1;
+            tmap[std::size_t(k)] = nt++;
+        }
+    }
+    qs::Condensation c(a, in_t, std::vector<double>(std::size_t(a.n), 0.0));
+    const qs::SparseUpper d0 = qs::add_upper(c.schur(), 1.0, qs::restrict_upper(a, tmap, nt), -1.0);
+    ASSERT_GT(c.gamma_size(), 8);
+    const qs::SymmetricProduct dense(d0, 8); // every Γ row has |Γ| > 8 nonzeros
+    EXPECT_EQ(std::int64_t(dense.dense_indices().size()), c.gamma_size());
+    EXPECT_EQ(dense.sparse_nonzeros(), 0);
+    std::mt19937 gen(5);
+    std::uniform_real_distribution<double> dist(-1.0, 1.0);
+    std::vector<double> x(static_cast<std::size_t>(nt));
+    for (double& v : x)
+        v = dist(gen);
+    std::vector<double> y, y_ref, bound, ax(x.size());
+    dense.multiply(x, y);
+    qs::multiply_upper(d0, x, y_ref);
+    qs::SparseUpper abs_d0 = d0;
+    for (double& v : abs_d0.val)
+        v = std::abs(v);
+    for (std::size_t k = 0; k < x.size(); ++k)
+        ax[k] = std::abs(x[k]);
+    qs::multiply_upper(abs_d0, ax, bound);
+    // Two summation orders of the same |Γ| products: each differs from the exact sum by at most
+    // |Γ| ε Σ|a_ij x_j| (the standard bound for recursive summation), so by twice that at most.
+    const double eps = std::numeric_limits<double>::epsilon();
+    ASSERT_EQ(y.size(), y_ref.size());
+    double ymax = 0;
+    for (std::size_t k = 0; k < y.size(); ++k) {
+        EXPECT_LE(std::abs(y[k] - y_ref[k]), 2.0 * double(c.gamma_size()) * eps * bound[k]) << k;
+        ymax = std::max(ymax, std::abs(y_ref[k]));
+    }
+    EXPECT_GT(ymax, 0.0);
+    // No dense block: the sparse product itself (a threshold above |Γ|; the lattice's own K,
+    // whose rows exceed a threshold of 8 but span a block far from half full).
+    for (const auto& [m, min] :
+         {std::pair{&d0, qs::SymmetricProduct::kDenseMin}, std::pair{&a, 8L}}) {
+        const qs::SymmetricProduct sparse(*m, min);
+        EXPECT_TRUE(sparse.dense_indices().empty());
+        std::vector<double> xm(std::size_t(m->n)), ys, ym;
+        for (double& v : xm)
+            v = dist(gen);
+        sparse.multiply(xm, ys);
+        qs::multiply_upper(*m, xm, ym);
+        EXPECT_EQ(ys, ym);
+    }
 }
 
 } // namespace
