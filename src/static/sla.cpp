@@ -93,7 +93,7 @@ void Sla::set_inner_zone(std::vector<std::uint8_t> inner_zone) {
         setup_inner();
     if (!outer_.cond) { // no inner level: the zone's factor again
         solver_.factorize(add_upper(d0_, 1.0, assemble(model_, tdofs_, reg_), 1.0));
-        update_seconds_at_factor_ = solver_.stats().update_s;
+        factorized();
     }
 }
 
@@ -155,7 +155,7 @@ void Sla::setup_zone() {
         return;
     // The pattern of S ∪ K_TT, the one of every later refactorisation (analysed once).
     solver_.factorize(add_upper(d0_, 1.0, k0_tt, 1.0));
-    update_seconds_at_factor_ = solver_.stats().update_s;
+    factorized();
 }
 
 void Sla::swap_level(Level& other) {
@@ -272,7 +272,12 @@ void Sla::setup_inner() {
         b0_t_[k] = raw1[cond_->t_free()[k]];
     solver_.reset();
     solver_.factorize(add_upper(d0_, 1.0, k2, 1.0));
+    factorized();
+}
+
+void Sla::factorized() {
     update_seconds_at_factor_ = solver_.stats().update_s;
+    refactor_due_ = false;
 }
 
 void Sla::refactorize() {
@@ -283,7 +288,7 @@ void Sla::refactorize() {
         // K_TT(now) assembled on the T DOFs directly (the same entries as the T block of K_ff).
         solver_.factorize(add_upper(d0_, 1.0, assemble(model_, tdofs_, reg_), 1.0));
     }
-    update_seconds_at_factor_ = solver_.stats().update_s;
+    factorized();
 }
 
 void Sla::change_face(std::size_t p, Face f, bool unbond) {
@@ -320,8 +325,11 @@ void Sla::apply_face_changes() {
     if (pending_new_.empty() && pending_old_.empty())
         return;
     const SolverStats& st = solver_.stats();
-    if (st.update_s - update_seconds_at_factor_ >
-        opt_.refactor_time_ratio * st.factor_s / double(st.factorizations)) {
+    if (refactor_due_) {
+        ++drift_refactorizations_;
+        refactorize();
+    } else if (st.update_s - update_seconds_at_factor_ >
+               opt_.refactor_time_ratio * st.factor_s / double(st.factorizations)) {
         refactorize();
     } else {
         try {
@@ -573,6 +581,11 @@ void Sla::linear_solve(bool tight) {
         for (std::int64_t k = 0; k < nf; ++k)
             r[k] = b[k] - q[k];
         const bool ok = std::sqrt(dot(r, r)) <= tol;
+        // The iteration's residual was below tol (done()): a true one far above it is the
+        // factor's error, which only a fresh factorisation removes (for the next solves).
+        if (!ok && !g.full_op && opt_.refactor_drift > 0 &&
+            std::sqrt(dot(r, r)) > opt_.refactor_drift * tol)
+            refactor_due_ = true;
         if (!ok && std::getenv("MCAFRAC_QS_DEBUG"))
             std::fprintf(stderr, "qs: confirm failed: |r| = %.3g of tol %.3g (full op %d)\n",
                          std::sqrt(dot(r, r)), tol, int(g.full_op));

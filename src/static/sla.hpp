@@ -32,6 +32,12 @@ struct SlaOptions {
     /// ratio 8 gave 7 refactorisations instead of 40–58, the same mean friction iterations and
     /// no failed confirmation.
     double refactor_time_ratio = 8.0;
+    /// Also refactorise before the next face changes once a solve's confirmation finds the true
+    /// residual above this many times the tolerance where the iteration's own residual was below
+    /// it: that gap is the factor's error (M ≠ the symmetric part; docs/quasi_static.md §4). A
+    /// fresh factor's gap at 0.125 mm is 1.0–1.4 times the tolerance; late in the cascade the
+    /// updates' round-off made it 2–22 times. 0: off.
+    double refactor_drift = 2.0;
     /// Iterative refinement until the residual is below this fraction of the right-hand side.
     double refinement_tolerance = 1e-8;
     /// The contact active set is first judged on the solution at this looser tolerance; the
@@ -40,7 +46,10 @@ struct SlaOptions {
     /// After one solve of the factor the residual is typically 10⁻⁵ of the load, so the rounds
     /// that change faces cost one solve each instead of 5–12. 0 = every round tight.
     double active_set_tolerance = 1e-6;
-    int max_refinement_iterations = 15;
+    /// Cap on one linear solve's GCR iterations: its loose round, the tight continuation and a
+    /// fallback to the full operator together (docs/quasi_static.md §3.2). In the 0.125 mm
+    /// cascade, with 200+ sliding faces, the loose round alone takes 10–12.
+    int max_refinement_iterations = 30;
     /// The friction iteration's directions are solved only where the Coulomb terms read them
     /// (CholmodSolver::solve_subset; docs/quasi_static.md §3.2); false = full solves.
     bool subset_solves = true;
@@ -185,6 +194,8 @@ public:
     bool active_set_converged() const { return active_set_converged_; }
     /// Linear solves whose refinement (friction iteration) did not reach the tolerance.
     long unconverged_solves() const { return unconverged_solves_; }
+    /// Refactorisations made because of SlaOptions::refactor_drift.
+    long drift_refactorizations() const { return drift_refactorizations_; }
     /// Contact faces left with a violated condition by the cycle guard (closing or sticking
     /// again would have been needed), summed over all solves.
     long active_set_violations() const { return active_set_violations_; }
@@ -276,6 +287,9 @@ private:
     std::vector<Stress> tensors_;
     double force_ = 0, support_ = 0;
     double update_seconds_at_factor_ = 0;
+    bool refactor_due_ = false; ///< a confirmation saw the factor's error (refactor_drift)
+    long drift_refactorizations_ = 0;
+    void factorized(); ///< after every factorisation of solver_: the updates' clocks reset
     std::vector<RankOne> pending_new_, pending_old_; ///< change_face → apply_face_changes
     long contact_changes_ = 0;
     long unconverged_solves_ = 0;

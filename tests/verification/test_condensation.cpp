@@ -518,6 +518,36 @@ TEST(Condensation, WarmStartsGiveTheSameSequence) {
     EXPECT_GT(warm, 0); // faces slid, and their solves started warm
 }
 
+// A refactorisation because a confirmation saw the factor's error (SlaOptions::refactor_drift,
+// docs/quasi_static.md §4) changes only the factor's round-off: the same breaks, and forces
+// equal to the tolerance. Both runs refine to 1e-15 of the load, just above this small sample's
+// round-off floor (a fresh factor's solve leaves about 1.3e-15), with the time rule off, so that
+// the updates' round-off fails confirmations here as it does at 0.125 mm with the default 1e-8;
+// the rule is set to fire on every failed confirmation (refactor_drift = 1). Below 1e-15 the
+// solves stop converging, and the test would compare round-off.
+TEST(Condensation, DriftRefactorisationsGiveTheSameSequence) {
+    long drift = 0;
+    same_sequence_with_inner_zone(
+        [](qs::SlaOptions& oa, qs::SlaOptions& ob) {
+            for (qs::SlaOptions* o : {&oa, &ob}) {
+                o->refinement_tolerance = 1e-15;
+                o->refactor_time_ratio = 1e30;
+            }
+            oa.refactor_drift = 0;
+            ob.refactor_drift = 1; // every failed confirmation
+        },
+        [&](const qs::Sla& a, const qs::Sla& b, double) {
+            EXPECT_EQ(a.drift_refactorizations(), 0);
+            drift += b.drift_refactorizations();
+            std::printf("%ld drift refactorisations; factorisations %ld / %ld, unconverged "
+                        "solves %ld / %ld\n",
+                        b.drift_refactorizations(), a.solver_stats().factorizations,
+                        b.solver_stats().factorizations, a.unconverged_solves(),
+                        b.unconverged_solves());
+        });
+    EXPECT_GT(drift, 0); // the rule fired
+}
+
 // The inner zone's margins per side (docs/quasi_static.md §4.3): with equal margins the zone is
 // the rounded box of the breaking zone's rule; a pair found outside grows only the sides it
 // lies beyond, and lies inside afterwards.
