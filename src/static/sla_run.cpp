@@ -357,6 +357,9 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     long solves = 0, broken_total = 0;
     double peak = 0, u_peak = 0, u = 0, first_break_force = NAN, initial_stiffness = 0;
     double t_setup = 0;
+    // Equilibrium diagnostic (docs/quasi_static.md §8): |support − driven force| of the load
+    // rows (N/m), the largest and that of the row with the largest force.
+    double gap_max = 0, gap_at_peak = 0, row_peak = 0;
     int restarts = 0;
     std::string stop_reason;
     // A pair outside the zone found by a deferred check (SlaOptions::check_batch) after later
@@ -497,6 +500,7 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
             int frame = 0;
             solves = broken_total = 0;
             peak = u_peak = u = 0;
+            gap_max = gap_at_peak = row_peak = 0;
             first_break_force = NAN;
             stop_reason = "max_displacement";
             auto snapshot = [&](double at) {
@@ -518,6 +522,10 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
                     if (it == support_of.end())
                         break;
                     r.values[5] = r.values[2] * it->second;
+                    const double gap = std::abs(r.values[5] - r.values[3]);
+                    gap_max = std::max(gap_max, gap);
+                    if (r.values[3] > row_peak)
+                        row_peak = r.values[3], gap_at_peak = gap;
                     load.row(r.values);
                     ++done;
                 }
@@ -645,6 +653,10 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     j["active_set_converged"] = sla.active_set_converged();
     j["unconverged_solves"] = sla.unconverged_solves();
     j["drift_refactorizations"] = sla.drift_refactorizations();
+    // Support reaction against driven force: equal in a static equilibrium up to the share the
+    // regularisation takes (a constant fraction, 3e-5 at 0.125 mm); more is a mechanism.
+    j["equilibrium_gap_max_fraction"] = row_peak > 0 ? gap_max / row_peak : 0.0;
+    j["equilibrium_gap_at_peak_fraction"] = row_peak > 0 ? gap_at_peak / row_peak : 0.0;
     j["active_set_violations"] = sla.active_set_violations();
     j["active_set_holds"] = sla.holds();
     j["active_set_hold_releases"] = sla.hold_releases();

@@ -649,5 +649,30 @@ TEST(Condensation, RunRestartsWhenADeferredCheckFails) {
     fs::remove_all(base);
 }
 
+// The run's equilibrium diagnostic (summary.json, docs/quasi_static.md §8): at the peak of the
+// tension case the support reaction equals the driven force up to the regularisation's share of
+// the load (10⁻¹⁰ of the bond stiffness on every free DOF: 5·10⁻⁷ of the load on the paper's
+// sample at 1 mm, less on this one), so well below 10⁻⁵; and it is not zero, since that share is
+// taken to ground.
+TEST(Condensation, SupportBalancesTheDrivenForceAtThePeak) {
+    namespace fs = std::filesystem;
+    const fs::path dir = fs::temp_directory_path() / "mcafrac_test_condensation_equilibrium";
+    fs::remove_all(dir);
+    const Config cfg = small_punch("tension", 1.0, "solver = \"quasi_static\"\n");
+    RunOptions ro;
+    ro.out_dir = dir.string();
+    ro.progress = false;
+    ASSERT_EQ(run_quasi_static(cfg, ro), 0);
+    std::ifstream in(dir / "summary.json");
+    const auto j = nlohmann::json::parse(in);
+    const double at_peak = j["equilibrium_gap_at_peak_fraction"].get<double>(),
+                 largest = j["equilibrium_gap_max_fraction"].get<double>();
+    EXPECT_GT(at_peak, 0.0);
+    EXPECT_LT(at_peak, 1e-5);
+    EXPECT_GE(largest, at_peak);
+    std::printf("gap at the peak %.3g, largest %.3g of the peak force\n", at_peak, largest);
+    fs::remove_all(dir);
+}
+
 } // namespace
 } // namespace mcafrac
