@@ -4,6 +4,7 @@
 #include "app/setup.hpp"
 #include "static/sla.hpp"
 #include "static/sla_run.hpp"
+#include "tiny_punch.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -619,12 +620,7 @@ TEST(Condensation, RunRestartsWhenADeferredCheckFails) {
     auto summary = [&](const std::string& name, const std::string& run_keys) {
         const Config cfg =
             small_punch("shear", 1.0, "solver = \"quasi_static\"\n" + run_keys, "friction = 0\n");
-        RunOptions ro;
-        ro.out_dir = (base / name).string();
-        ro.progress = false;
-        EXPECT_EQ(run_quasi_static(cfg, ro), 0);
-        std::ifstream in(base / name / "summary.json");
-        return nlohmann::json::parse(in);
+        return quasi_static_summary(cfg, base / name);
     };
     const auto all = summary("all", "zone = \"all\"\n");
     const auto small =
@@ -658,13 +654,8 @@ TEST(Condensation, SupportBalancesTheDrivenForceAtThePeak) {
     namespace fs = std::filesystem;
     const fs::path dir = fs::temp_directory_path() / "mcafrac_test_condensation_equilibrium";
     fs::remove_all(dir);
-    const Config cfg = small_punch("tension", 1.0, "solver = \"quasi_static\"\n");
-    RunOptions ro;
-    ro.out_dir = dir.string();
-    ro.progress = false;
-    ASSERT_EQ(run_quasi_static(cfg, ro), 0);
-    std::ifstream in(dir / "summary.json");
-    const auto j = nlohmann::json::parse(in);
+    const auto j =
+        quasi_static_summary(small_punch("tension", 1.0, "solver = \"quasi_static\"\n"), dir);
     const double at_peak = j["equilibrium_gap_at_peak_fraction"].get<double>(),
                  largest = j["equilibrium_gap_max_fraction"].get<double>();
     EXPECT_GT(at_peak, 0.0);

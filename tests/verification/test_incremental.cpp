@@ -159,12 +159,7 @@ TEST(IncrementalPath, RunWritesTheOutputsOfTheExplicitRun) {
     cfg.run.solver = "quasi_static";
     cfg.run.static_path = "incremental";
     cfg.output.snapshots = 2;
-    RunOptions ro;
-    ro.out_dir = dir.string();
-    ro.progress = false;
-    ASSERT_EQ(run_quasi_static(cfg, ro), 0);
-    std::ifstream in(dir / "summary.json");
-    const auto j = nlohmann::json::parse(in);
+    const auto j = quasi_static_summary(cfg, dir);
     EXPECT_EQ(j["static_path"], "incremental");
     std::ifstream load(dir / "load.csv");
     std::string line;

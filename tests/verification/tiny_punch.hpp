@@ -3,8 +3,14 @@
 #pragma once
 
 #include "io/config.hpp"
+#include "static/sla_run.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <string>
 
 namespace mcafrac {
@@ -19,6 +25,17 @@ inline Config tiny_punch(double e, const std::string& mode) {
                   "[run]\nmax_displacement = 1e-4\n",
                   200e9 * e, mode.c_str());
     return parse_config(text);
+}
+
+/// `mcafrac run` of the quasi-static solver on `cfg` into `dir` (no progress display): its
+/// summary.json.
+inline nlohmann::json quasi_static_summary(const Config& cfg, const std::filesystem::path& dir) {
+    RunOptions ro;
+    ro.out_dir = dir.string();
+    ro.progress = false;
+    EXPECT_EQ(run_quasi_static(cfg, ro), 0);
+    std::ifstream in(dir / "summary.json");
+    return nlohmann::json::parse(in);
 }
 
 } // namespace mcafrac
