@@ -305,14 +305,13 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     for (std::size_t p = 0; p < sim.pr.m && !any_interface; ++p)
         any_interface = sim.pr.interface[p] != 0;
     bool use_zone = cfg.run.zone != "all" && any_interface && sim.fracture().enabled();
-    // Automatic: the contact width (docs/quasi_static.md §4.2: the post-peak cascade at 0.125 mm
-    // cracks the half-space 13 mm deep, and a growth in place costs a setup again).
-    double margin = cfg.run.zone_margin > 0 ? cfg.run.zone_margin : ex.contact_width;
+    // Automatic: half the contact width (docs/quasi_static.md §4.2).
+    double margin = cfg.run.zone_margin > 0 ? cfg.run.zone_margin : 0.5 * ex.contact_width;
     bool use_inner = use_zone && cfg.run.zone == "auto";
     const double d = cfg.geometry.element_size;
-    // Automatic: an eighth of the zone's margin, and at least four elements.
+    // Automatic: a quarter of the zone's margin, and at least four elements.
     qs::SideMargins inner_margin(cfg.run.inner_zone_margin > 0 ? cfg.run.inner_zone_margin
-                                                               : std::max(0.125 * margin, 4 * d));
+                                                               : std::max(0.25 * margin, 4 * d));
     int zone_growths = 0, inner_growths = 0;
     auto zone_for = [&](double mg) {
         std::vector<std::uint8_t> z;
