@@ -36,8 +36,10 @@ struct SlaOptions {
     /// residual above this many times the tolerance where the iteration's own residual was below
     /// it: that gap is the factor's error (M ≠ the symmetric part; docs/quasi_static.md §4). A
     /// fresh factor's gap at 0.125 mm is 1.0–1.4 times the tolerance; late in the cascade the
-    /// updates' round-off made it 2–22 times. 0: off.
-    double refactor_drift = 2.0;
+    /// updates' round-off made it 2–22 times. 0: off, the default: with 2, three of four 0.125 mm
+    /// runs took the cascade into the open equilibrium problem of §8 (a restart on the whole
+    /// sample), although the fourth took 922 s.
+    double refactor_drift = 0.0;
     /// Iterative refinement until the residual is below this fraction of the right-hand side.
     double refinement_tolerance = 1e-8;
     /// The contact active set is first judged on the solution at this looser tolerance; the
