@@ -580,15 +580,15 @@ void Sla::linear_solve(bool tight) {
         op(x, q);
         for (std::int64_t k = 0; k < nf; ++k)
             r[k] = b[k] - q[k];
-        const bool ok = std::sqrt(dot(r, r)) <= tol;
+        const double norm = std::sqrt(dot(r, r));
+        const bool ok = norm <= tol;
         // The iteration's residual was below tol (done()): a true one far above it is the
         // factor's error, which only a fresh factorisation removes (for the next solves).
-        if (!ok && !g.full_op && opt_.refactor_drift > 0 &&
-            std::sqrt(dot(r, r)) > opt_.refactor_drift * tol)
+        if (!ok && !g.full_op && opt_.refactor_drift > 0 && norm > opt_.refactor_drift * tol)
             refactor_due_ = true;
         if (!ok && std::getenv("MCAFRAC_QS_DEBUG"))
-            std::fprintf(stderr, "qs: confirm failed: |r| = %.3g of tol %.3g (full op %d)\n",
-                         std::sqrt(dot(r, r)), tol, int(g.full_op));
+            std::fprintf(stderr, "qs: confirm failed: |r| = %.3g of tol %.3g (full op %d)\n", norm,
+                         tol, int(g.full_op));
         if (!ok && !g.full_op) {
             g.full_op = true;
             g.subset = false; // full directions from here on (x is materialised)
