@@ -1009,6 +1009,56 @@ Sla::ActiveSet Sla::judge_active_set(int round) const {
     return as;
 }
 
+std::size_t Sla::stick_mechanism(ActiveSet& as) {
+    // A mechanism moves a DOF (rotations times R) kMechanism times as far as a unit driven
+    // displacement can in an elastic structure; only the regularisation holds it
+    // (docs/quasi_static.md §3.4). The elements it moves are those moved by more than
+    // kMechanismShare of that.
+    constexpr double kMechanism = 1e3, kMechanismShare = 1e-3;
+    if (!opt_.stick_mechanisms)
+        return 0;
+    const std::vector<int>& dofs = cond_ ? tdofs_.global : free_.global;
+    const double R = model_.model().R;
+    auto size = [&](int g) { return std::abs(u_[std::size_t(g)]) * (g % 3 == 2 ? R : 1.0); };
+    double most = 0;
+    for (const int g : dofs)
+        most = std::max(most, size(g));
+    if (!(most > kMechanism))
+        return 0;
+    std::vector<std::uint8_t> moving(model_.elements(), 0);
+    for (const int g : dofs)
+        if (size(g) > kMechanismShare * most)
+            moving[std::size_t(g / 3)] = 1;
+    std::vector<std::size_t> faces; // ascending (slip_faces_ is)
+    for (const int p : slip_faces_)
+        if (moving[model_.pair_i(std::size_t(p))] || moving[model_.pair_j(std::size_t(p))])
+            faces.push_back(std::size_t(p));
+    if (std::getenv("MCAFRAC_QS_DEBUG"))
+        std::fprintf(stderr, "qs: mechanism in solution %ld: a DOF moved %.3g, %zu sliding faces\n",
+                     solutions_ + 1, most, faces.size());
+    if (faces.empty()) {
+        ++mechanisms_unresolved_;
+        return 0;
+    }
+    // These faces' judgement (on a solution the regularisation set) is replaced.
+    std::erase_if(as.changes, [&](const auto& c) {
+        return std::binary_search(faces.begin(), faces.end(), std::get<0>(c));
+    });
+    for (const std::size_t p : faces) {
+        if (std::find(mech_stuck_.begin(), mech_stuck_.end(), p) == mech_stuck_.end()) {
+            as.changes.push_back({p, Face::stick, model_.slip_sign(p)});
+            mech_stuck_.push_back(p);
+            ++mechanism_sticks_;
+        } else { // stuck before in this solve, judged to slip, a mechanism again: open, held
+            as.changes.push_back({p, Face::open, model_.slip_sign(p)});
+            as.held.push_back({p, float(std::abs(state_.sigma[p]) + std::abs(state_.tau[p]))});
+            ++mechanism_opens_;
+        }
+    }
+    std::sort(as.changes.begin(), as.changes.end());
+    return faces.size();
+}
+
 void Sla::commit_active_set(const ActiveSet& as) {
     active_set_violations_ += as.violations;
     for (const std::size_t p : as.released) {
@@ -1027,6 +1077,7 @@ int Sla::solve() {
         held_.assign(model_.pairs(), 0.0f);
     int it = 0;
     active_set_converged_ = false;
+    mech_stuck_.clear();
     // The active set is judged on a loose solution first; once that asks for no change, the same
     // iteration goes on to the tight tolerance and the faces are judged again.
     const bool loose = opt_.active_set_tolerance > opt_.refinement_tolerance;
@@ -1038,6 +1089,7 @@ int Sla::solve() {
             linear_solve(true);
             as = judge_active_set(it);
         }
+        stick_mechanism(as);
         commit_active_set(as);
         const auto& changes = as.changes;
         if (std::getenv("MCAFRAC_QS_DEBUG"))

@@ -37,8 +37,9 @@ struct SlaOptions {
     /// it: that gap is the factor's error (M ≠ the symmetric part; docs/quasi_static.md §4). A
     /// fresh factor's gap at 0.125 mm is 1.0–1.4 times the tolerance; late in the cascade the
     /// updates' round-off made it 2–22 times. 0: off, the default: with 2, three of four 0.125 mm
-    /// runs took the cascade into the open equilibrium problem of §8 (a restart on the whole
-    /// sample), although the fourth took 922 s.
+    /// runs took the cascade into the mechanisms of §3.4 (then not handled) and a restart on the
+    /// whole sample, although the fourth took 922 s. With §3.4 the cascade is shallow (2
+    /// refactorisations a run at 0.125 mm) and the rule was not measured again.
     double refactor_drift = 0.0;
     /// Iterative refinement until the residual is below this fraction of the right-hand side.
     double refinement_tolerance = 1e-8;
@@ -59,6 +60,10 @@ struct SlaOptions {
     /// quasi_static.md §3.2, "Warm start") when that residual, formed exactly without a solve, is
     /// below the last cold start's; such a solve goes to refinement_tolerance at once.
     bool warm_start = true;
+    /// A solution in which a DOF moves 10³ times what a unit driven displacement can (a
+    /// mechanism that only the regularisation holds) sets the sliding faces of the elements it
+    /// moves to stick (docs/quasi_static.md §3.4). false: left to the regularisation.
+    bool stick_mechanisms = true;
     int max_active_set_iterations = 50;
     /// Active-set rounds in which faces may also close or stick again (then only release).
     int free_active_set_iterations = 5;
@@ -204,6 +209,12 @@ public:
     /// Faces held by the cycle guard (counted once per hold) and holds released because the
     /// face's stresses grew by SlaOptions::hold_growth.
     long holds() const { return holds_; }
+    /// Mechanisms (docs/quasi_static.md §3.4): sliding faces set to stick because they drove
+    /// one; faces opened instead (stuck before in the same solve, judged to slip again); and
+    /// solutions with a mechanism that no sliding face drives (left as they are).
+    long mechanism_sticks() const { return mechanism_sticks_; }
+    long mechanism_opens() const { return mechanism_opens_; }
+    long mechanisms_unresolved() const { return mechanisms_unresolved_; }
     long hold_releases() const { return hold_releases_; }
     /// Linear solves started from the previous solution (SlaOptions::warm_start).
     long warm_starts() const { return warm_starts_; }
@@ -271,6 +282,9 @@ private:
         std::vector<std::pair<std::size_t, float>> held; ///< faces held, with |σ| + |τ|
     };
     ActiveSet judge_active_set(int round) const;
+    /// A mechanism in the last solution (docs/quasi_static.md §3.4): the sliding faces of the
+    /// elements it moves, set to stick in `as` (replacing their judgement). Returns how many.
+    std::size_t stick_mechanism(ActiveSet& as);
     /// The guard's counters and holds of the judgement whose changes are made.
     void commit_active_set(const ActiveSet& as);
     /// The sliding faces and their region, for friction().
@@ -297,6 +311,8 @@ private:
     long unconverged_solves_ = 0;
     long active_set_violations_ = 0;
     long holds_ = 0, hold_releases_ = 0, warm_starts_ = 0;
+    long mechanism_sticks_ = 0, mechanism_opens_ = 0, mechanisms_unresolved_ = 0;
+    std::vector<std::size_t> mech_stuck_; ///< faces stuck for a mechanism in this solve()
     mutable SlaTimes times_;
     std::vector<int> slip_faces_; ///< the sliding faces of the current linear solve
     Region slip_region_;          ///< core: their elements

@@ -652,6 +652,10 @@ int run_quasi_static(const Config& cfg_in, const RunOptions& opt) {
     j["active_set_converged"] = sla.active_set_converged();
     j["unconverged_solves"] = sla.unconverged_solves();
     j["drift_refactorizations"] = sla.drift_refactorizations();
+    // Friction-driven mechanisms (docs/quasi_static.md §3.4).
+    j["mechanism_sticks"] = sla.mechanism_sticks();
+    j["mechanism_opens"] = sla.mechanism_opens();
+    j["mechanisms_unresolved"] = sla.mechanisms_unresolved();
     // Support reaction against driven force: equal in a static equilibrium up to the share the
     // regularisation takes (a constant fraction, 3e-5 at 0.125 mm); more is a mechanism.
     j["equilibrium_gap_max_fraction"] = row_peak > 0 ? gap_max / row_peak : 0.0;

@@ -665,5 +665,42 @@ TEST(Condensation, SupportBalancesTheDrivenForceAtThePeak) {
     fs::remove_all(dir);
 }
 
+// Friction-driven mechanisms (docs/quasi_static.md §3.4). On the paper's sample at 1 mm in
+// tension, late in the cascade an element is left on one bond with the opposite face sliding:
+// it can roll about the bond without straining anything, and the Coulomb traction of the sliding
+// face drives that rolling, which nothing balances. Without the rule only the regularisation
+// holds it (4·10⁷ m per metre of load), and the support reaction falls 2 % short of the driven
+// force. Invariant (needs no reference): in every state the two differ only by the
+// regularisation's share, 10⁻¹⁰ of the bond stiffness on every free DOF, which is 4.5–5·10⁻⁷ of
+// the load on this sample while the punch carries load (docs/quasi_static.md §8); 10⁻⁵ leaves
+// room for its growth as the sample softens and is 10³ times below the mechanism's gap.
+TEST(Condensation, FrictionDrivenMechanismsAreStuck) {
+    const Config cfg = load_config(std::string(MCAFRAC_SOURCE_DIR) + "/examples/punch_tension.toml",
+                                   {"run.solver=quasi_static"});
+    for (const bool rule : {true, false}) {
+        Experiment ex = build_experiment(cfg);
+        qs::SlaOptions o = options(ex);
+        o.stick_mechanisms = rule;
+        qs::Sla sla(*ex.sim, o);
+        const History h = run(sla, 200);
+        ASSERT_GE(h.broken.size(), 40u); // through the cascade
+        double worst = 0; // while the punch carries load (the detached one: round-off)
+        for (std::size_t k = 0; k < h.force.size(); ++k)
+            if (h.force[k] > 1e-2 * h.force[0])
+                worst = std::max(worst, std::abs(h.support[k] / h.force[k] - 1));
+        std::printf("rule %s: %zu breaks, %ld faces stuck, %ld opened, largest |support/driven - "
+                    "1| %.3g\n",
+                    rule ? "on" : "off", h.broken.size(), sla.mechanism_sticks(),
+                    sla.mechanism_opens(), worst);
+        if (rule) {
+            EXPECT_GT(sla.mechanism_sticks(), 0);
+            EXPECT_EQ(sla.mechanisms_unresolved(), 0);
+            EXPECT_LT(worst, 1e-5);
+        } else {
+            EXPECT_GT(worst, 1e-3); // the case has the mechanism
+        }
+    }
+}
+
 } // namespace
 } // namespace mcafrac
