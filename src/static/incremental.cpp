@@ -382,7 +382,7 @@ IncrementalPath::Moved IncrementalPath::most_moved(const std::vector<double>& x,
                                                    double rotation_scale) const {
     Moved m;
     for (std::size_t k = 0; k < x.size(); ++k) {
-        const double v = std::abs(x[k]) * (free_.global[k] % 3 == 2 ? rotation_scale : 1.0);
+        const double v = dof_motion(x[k], free_.global[k], rotation_scale);
         if (v > m.size)
             m = {k, v};
     }
@@ -399,7 +399,7 @@ int IncrementalPath::lock_mechanism(const std::vector<double>& x) {
         // ground.
         std::vector<std::uint8_t> moving(model_.elements(), 0);
         for (std::size_t k = 0; k < x.size(); ++k)
-            if (free_.global[k] % 3 != 2 && std::abs(x[k]) > 1e-3 * best)
+            if (free_.global[k] % 3 != 2 && std::abs(x[k]) > kMechanismShare * best)
                 moving[std::size_t(free_.global[k] / 3)] = 1;
         int opened = 0;
         for (std::size_t p = 0; p < model_.pairs(); ++p)
@@ -482,7 +482,7 @@ PathSegment IncrementalPath::advance(double u_limit) {
         for (const double bi : b)
             bmax = std::max(bmax, std::abs(bi));
         const double reach = pending_ ? bmax / bond_stiffness_ : 1.0;
-        const bool mechanism = counters_.unconverged > failed || xmax > 1e3 * reach;
+        const bool mechanism = counters_.unconverged > failed || xmax > kMechanismReach * reach;
         if (mechanism && release_fragment(frags, x)) {
             // The fragment it moved has come loose and falls out, which drops its tractions;
             // they are released before the path goes on.

@@ -1009,22 +1009,19 @@ Sla::ActiveSet Sla::judge_active_set(int round) const {
     return as;
 }
 
-std::size_t Sla::stick_mechanism(ActiveSet& as) {
-    // A mechanism moves a DOF (rotations times R) kMechanism times as far as a unit driven
-    // displacement can in an elastic structure; only the regularisation holds it
-    // (docs/quasi_static.md §3.4). The elements it moves are those moved by more than
-    // kMechanismShare of that.
-    constexpr double kMechanism = 1e3, kMechanismShare = 1e-3;
+void Sla::stick_mechanism(ActiveSet& as) {
+    // The load is a unit driven displacement: a DOF moved (rotations times R) kMechanismReach
+    // times that is a mechanism (docs/quasi_static.md §3.4).
     if (!opt_.stick_mechanisms)
-        return 0;
+        return;
     const std::vector<int>& dofs = cond_ ? tdofs_.global : free_.global;
     const double R = model_.model().R;
-    auto size = [&](int g) { return std::abs(u_[std::size_t(g)]) * (g % 3 == 2 ? R : 1.0); };
+    auto size = [&](int g) { return dof_motion(u_[std::size_t(g)], g, R); };
     double most = 0;
     for (const int g : dofs)
         most = std::max(most, size(g));
-    if (!(most > kMechanism))
-        return 0;
+    if (!(most > kMechanismReach))
+        return;
     std::vector<std::uint8_t> moving(model_.elements(), 0);
     for (const int g : dofs)
         if (size(g) > kMechanismShare * most)
@@ -1038,7 +1035,7 @@ std::size_t Sla::stick_mechanism(ActiveSet& as) {
                      solutions_ + 1, most, faces.size());
     if (faces.empty()) {
         ++mechanisms_unresolved_;
-        return 0;
+        return;
     }
     // These faces' judgement (on a solution the regularisation set) is replaced.
     std::erase_if(as.changes, [&](const auto& c) {
@@ -1056,7 +1053,6 @@ std::size_t Sla::stick_mechanism(ActiveSet& as) {
         }
     }
     std::sort(as.changes.begin(), as.changes.end());
-    return faces.size();
 }
 
 void Sla::commit_active_set(const ActiveSet& as) {

@@ -283,8 +283,8 @@ private:
     };
     ActiveSet judge_active_set(int round) const;
     /// A mechanism in the last solution (docs/quasi_static.md §3.4): the sliding faces of the
-    /// elements it moves, set to stick in `as` (replacing their judgement). Returns how many.
-    std::size_t stick_mechanism(ActiveSet& as);
+    /// elements it moves, set to stick in `as` (replacing their judgement).
+    void stick_mechanism(ActiveSet& as);
     /// The guard's counters and holds of the judgement whose changes are made.
     void commit_active_set(const ActiveSet& as);
     /// The sliding faces and their region, for friction().

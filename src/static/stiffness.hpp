@@ -185,6 +185,17 @@ inline double bond_stiffness(const Model& md, double factor = 1.0) {
     return factor * md.S * md.pair_constants(0, 0).inv_c;
 }
 
+/// The mechanism test of both static paths (docs/quasi_static.md §3.3, §3.4): a DOF moved more
+/// than kMechanismReach times what its load can move in an elastic structure is held only by the
+/// regularisation; the elements moving with it are those moved by more than kMechanismShare of
+/// that DOF's motion.
+inline constexpr double kMechanismReach = 1e3, kMechanismShare = 1e-3;
+/// The motion of global DOF g with value x for that test: |x|, a rotation times `rotation_scale`
+/// (R, to compare it with the translations in metres).
+inline double dof_motion(double x, int g, double rotation_scale) {
+    return (x < 0 ? -x : x) * (g % 3 == 2 ? rotation_scale : 1.0);
+}
+
 /// The pairs flagged in `flags`, ascending.
 std::vector<int> flagged_pairs(const std::vector<std::uint8_t>& flags);
 /// True when every pair of `interface_pairs` is unbonded and open (and there is one).
